@@ -1,0 +1,83 @@
+"""The paper's matrix form of equation (1), with the corrected Jacobians.
+
+``H q_ddot + (J_qx^T M J_x + J_qy^T M J_y) diag(q_dot) q_dot + C q_dot + K q
+= J_qx^T C_theta f + J_qy^T S_theta f``.
+
+This is O(N^3) per evaluation and serves as the reference formulation (and for linear
+analysis, where the matrices themselves are wanted).  :func:`multileg_ros.model.accelerations`
+is the fast path.
+"""
+
+import numpy as np
+
+__all__ = ['equation_of_motion_matrices', 'accelerations_dense']
+
+
+def equation_of_motion_matrices(q, qd, params):
+    """The matrices of equation (1) at one state.
+
+    Parameters
+    ----------
+    q, qd : array_like, shape (N+2,)
+    params : multileg_ros.model.ChainParameters
+
+    Returns
+    -------
+    dict
+        ``H``, ``C``, ``K`` (each (N+2, N+2)), ``velocity_product`` (the (N+2,) vector
+        ``(J_qx^T M J_x + J_qy^T M J_y) diag(q_dot) q_dot``) and ``force_map`` ((N+2, N), so
+        that the generalised force is ``force_map @ f``).
+    """
+    q = np.asarray(q, dtype=float)
+    qd = np.asarray(qd, dtype=float)
+    n = params.n_links
+    length = params.link_length
+    theta = q[2:]
+    cos_theta = np.diag(np.cos(theta))
+    sin_theta = np.diag(np.sin(theta))
+    a_matrix = np.tril(np.ones((n, n)), -1) + 0.5 * np.eye(n)
+    ones = np.ones((n, 1))
+    zeros = np.zeros((n, 1))
+    j_qx = np.hstack((ones, zeros, length * a_matrix @ sin_theta))
+    j_qy = np.hstack((zeros, ones, -length * a_matrix @ cos_theta))
+    j_x = np.hstack((zeros, zeros, length * a_matrix @ cos_theta))
+    j_y = np.hstack((zeros, zeros, length * a_matrix @ sin_theta))
+    j_qtheta = np.hstack((np.zeros((n, 2)), np.eye(n)))
+    mass = params.mass * np.eye(n)
+    inertia = params.yaw_inertia * np.eye(n)
+    r_matrix = np.eye(n - 1, n) - np.eye(n - 1, n, 1)
+    joint_metric = j_qtheta.T @ r_matrix.T @ r_matrix @ j_qtheta
+
+    h_matrix = j_qx.T @ mass @ j_qx + j_qy.T @ mass @ j_qy + j_qtheta.T @ inertia @ j_qtheta
+    velocity_product = (j_qx.T @ mass @ j_x + j_qy.T @ mass @ j_y) @ (qd * qd)
+    c_x, c_y = params.drag_along, params.drag_across
+    cos2, sin2, cos_sin = cos_theta @ cos_theta, sin_theta @ sin_theta, cos_theta @ sin_theta
+    drag = np.block([[c_x * cos2 + c_y * sin2, (c_x - c_y) * cos_sin],
+                     [(c_x - c_y) * cos_sin, c_x * sin2 + c_y * cos2]])
+    stacked = np.vstack((j_qx, j_qy))
+    c_matrix = params.damper_coefficient * joint_metric + stacked.T @ drag @ stacked
+    k_matrix = params.spring_stiffness * joint_metric
+    force_map = j_qx.T @ cos_theta + j_qy.T @ sin_theta
+    return {'H': h_matrix, 'C': c_matrix, 'K': k_matrix,
+            'velocity_product': velocity_product, 'force_map': force_map}
+
+
+def accelerations_dense(q, qd, forces, params):
+    """``q_ddot`` from equation (1) by building H and solving with ``numpy.linalg.solve``.
+
+    Parameters
+    ----------
+    q, qd : array_like, shape (N+2,)
+    forces : array_like, shape (N,)
+    params : multileg_ros.model.ChainParameters
+
+    Returns
+    -------
+    numpy.ndarray, shape (N+2,)
+    """
+    q = np.asarray(q, dtype=float)
+    qd = np.asarray(qd, dtype=float)
+    forces = np.broadcast_to(np.asarray(forces, dtype=float), (params.n_links,))
+    m = equation_of_motion_matrices(q, qd, params)
+    rhs = m['force_map'] @ forces - m['velocity_product'] - m['C'] @ qd - m['K'] @ q
+    return np.linalg.solve(m['H'], rhs)

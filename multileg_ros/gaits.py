@@ -1,0 +1,105 @@
+"""Leg-force patterns: constant, direct wave and retrograde wave.
+
+All three are one travelling wave ``f_i(t) = a sin(2 pi t / T + i * lag) + b`` (link i = 1 is
+the head): the constant gait has ``a = 0``, the direct wave a positive lag (the swing wave runs
+from tail to head) and the retrograde wave a negative one (head to tail).
+"""
+
+from dataclasses import dataclass, replace
+import math
+
+import numpy as np
+
+__all__ = ['GAIT_NAMES', 'WaveGait', 'make_gait']
+
+GAIT_NAMES = ('constant', 'direct', 'retrograde')
+
+PAPER_AMPLITUDE = 1.1
+PAPER_OFFSET = 1.1
+PAPER_PERIOD = 6.0
+PAPER_PHASE_LAG = 2.0 * math.pi / 10.0
+
+
+@dataclass(frozen=True)
+class WaveGait:
+    """A travelling wave of leg forces along the body.
+
+    Parameters
+    ----------
+    amplitude : float
+        Amplitude ``a`` of the sinusoid (>= 0).
+    offset : float
+        Mean force ``b``.
+    period : float
+        Period ``T`` of the forcing (> 0), dimensionless time.
+    phase_lag : float
+        Phase ``lag`` [rad] added per link from head to tail; > 0 is a direct wave.
+    name : str
+        Label used in outputs.
+    """
+
+    amplitude: float = PAPER_AMPLITUDE
+    offset: float = PAPER_OFFSET
+    period: float = PAPER_PERIOD
+    phase_lag: float = PAPER_PHASE_LAG
+    name: str = 'wave'
+
+    def __post_init__(self):
+        for field_name in ('amplitude', 'offset', 'period', 'phase_lag'):
+            value = getattr(self, field_name)
+            try:
+                value = float(value)
+            except (TypeError, ValueError):
+                raise ValueError(f'{field_name} must be a number, got {value!r}') from None
+            if not math.isfinite(value):
+                raise ValueError(f'{field_name} must be finite, got {value}')
+            object.__setattr__(self, field_name, value)
+        if self.amplitude < 0.0:
+            raise ValueError(f'amplitude must not be negative, got {self.amplitude}')
+        if self.period <= 0.0:
+            raise ValueError(f'period must be positive, got {self.period}')
+
+    def forces(self, time, n_links):
+        """Force on each link along its axis at ``time``.
+
+        Parameters
+        ----------
+        time : float or array_like, shape (...)
+        n_links : int
+
+        Returns
+        -------
+        numpy.ndarray, shape (..., n_links)
+        """
+        time = np.asarray(time, dtype=float)
+        link_index = np.arange(1, n_links + 1)
+        phase = 2.0 * math.pi * time[..., None] / self.period + link_index * self.phase_lag
+        return self.amplitude * np.sin(phase) + self.offset
+
+    def with_values(self, **changes):
+        """A copy with some fields changed (validated again)."""
+        return replace(self, **changes)
+
+
+def make_gait(name, amplitude=PAPER_AMPLITUDE, offset=PAPER_OFFSET, period=PAPER_PERIOD,
+              phase_lag=PAPER_PHASE_LAG):
+    """The paper's gait called ``name`` with the given wave parameters.
+
+    Parameters
+    ----------
+    name : {'constant', 'direct', 'retrograde'}
+        ``constant`` ignores ``amplitude``; ``direct`` uses ``+|phase_lag|`` and
+        ``retrograde`` ``-|phase_lag|``.
+
+    Raises
+    ------
+    ValueError
+        For an unknown name or a bad wave parameter.
+    """
+    if name == 'constant':
+        return WaveGait(0.0, offset, period, 0.0, name)
+    if name == 'direct':
+        return WaveGait(amplitude, offset, period, abs(phase_lag), name)
+    if name == 'retrograde':
+        return WaveGait(amplitude, offset, period, -abs(phase_lag), name)
+    raise ValueError(f'unknown gait {name!r}; choose one of {", ".join(GAIT_NAMES)}')

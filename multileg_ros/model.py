@@ -1,0 +1,359 @@
+"""The springy multi-link body: parameters, kinematics, O(N) dynamics and energy.
+
+Coordinates follow the paper: ``q = [x_h, y_h, theta_1 ... theta_N]`` with the head point
+(front end of link 1) and the absolute yaw of each link; the links trail behind the head.
+All quantities are dimensionless (mass ``m``, length ``l`` and time ``sqrt(l/g)`` as the
+characteristic scales), so the paper's Table 1 is the default.
+
+The accelerations are computed by a Newton-Euler pass in which the joint constraint forces
+solve a symmetric positive-definite block-tridiagonal system, O(N) per body.  Leading array
+dimensions are batch dimensions: many bodies with the same parameters are evaluated in one
+call.  :mod:`multileg_ros.dense` keeps the paper's matrix form of equation (1) for reference.
+"""
+
+from dataclasses import dataclass, fields
+import math
+
+import numpy as np
+from scipy.linalg import get_lapack_funcs
+
+__all__ = [
+    'ChainParameters', 'joint_angles', 'joint_velocities', 'com_positions', 'com_velocities',
+    'head_speed', 'accelerations', 'state_derivative', 'joint_torques', 'kinetic_energy',
+    'spring_energy', 'power_balance', 'link_endpoints',
+]
+
+
+@dataclass(frozen=True)
+class ChainParameters:
+    """Physical parameters of the chain (dimensionless; defaults are the paper's Table 1).
+
+    Parameters
+    ----------
+    n_links : int
+        Number of rigid links N (at least 2).  Link 1 is the head.
+    mass : float
+        Mass of every link, m* (> 0).
+    yaw_inertia : float
+        Moment of inertia of every link about its COM, I* (> 0).
+    link_length : float
+        Length of every link, l* (> 0).
+    spring_stiffness : float
+        Rotary spring constant of every joint, k* (>= 0).
+    damper_coefficient : float
+        Rotary damper constant of every joint, d* (>= 0).
+    drag_along : float
+        Viscous drag coefficient along the link axis, c_x* (>= 0).
+    drag_across : float
+        Viscous drag coefficient across the link axis, c_y* (>= 0).
+
+    Raises
+    ------
+    ValueError
+        When a value is out of range or not finite; the message names the parameter.
+    """
+
+    n_links: int = 10
+    mass: float = 1.0
+    yaw_inertia: float = 0.15
+    link_length: float = 1.0
+    spring_stiffness: float = 1.0
+    damper_coefficient: float = 0.5
+    drag_along: float = 0.5
+    drag_across: float = 10.0
+
+    _POSITIVE = ('mass', 'yaw_inertia', 'link_length')
+    _NON_NEGATIVE = ('spring_stiffness', 'damper_coefficient', 'drag_along', 'drag_across')
+
+    def __post_init__(self):
+        n_links = self.n_links
+        if isinstance(n_links, float) and n_links.is_integer():
+            n_links = int(n_links)
+        if isinstance(n_links, bool) or not isinstance(n_links, (int, np.integer)):
+            raise ValueError(f'n_links must be an integer, got {self.n_links!r}')
+        if n_links < 2:
+            raise ValueError(f'n_links must be at least 2, got {n_links}')
+        object.__setattr__(self, 'n_links', int(n_links))
+        for name in self._POSITIVE + self._NON_NEGATIVE:
+            value = getattr(self, name)
+            try:
+                value = float(value)
+            except (TypeError, ValueError):
+                raise ValueError(f'{name} must be a number, got {value!r}') from None
+            if not math.isfinite(value):
+                raise ValueError(f'{name} must be finite, got {value}')
+            if name in self._POSITIVE and value <= 0.0:
+                raise ValueError(f'{name} must be positive, got {value}')
+            if name in self._NON_NEGATIVE and value < 0.0:
+                raise ValueError(f'{name} must not be negative, got {value}')
+            object.__setattr__(self, name, value)
+
+    @classmethod
+    def names(cls):
+        """Names of the parameters, in declaration order."""
+        return [f.name for f in fields(cls)]
+
+    def as_dict(self):
+        """The parameters as a plain ``dict``."""
+        return {name: getattr(self, name) for name in self.names()}
+
+    @property
+    def n_coordinates(self):
+        """Length of ``q``: N + 2."""
+        return self.n_links + 2
+
+    @property
+    def total_mass(self):
+        """Mass of the whole body."""
+        return self.n_links * self.mass
+
+
+def joint_angles(q):
+    """Joint angles ``phi_i = theta_i - theta_{i+1}`` [rad], shape ``(..., N-1)``."""
+    theta = np.asarray(q)[..., 2:]
+    return theta[..., :-1] - theta[..., 1:]
+
+
+def joint_velocities(qd):
+    """Joint angular velocities ``dphi_i/dt`` [rad/time], shape ``(..., N-1)``."""
+    return joint_angles(qd)
+
+
+def _cumulative_a(values):
+    """``A @ values`` along axis -2 for the paper's matrix A (1/2 on, 1 below the diagonal)."""
+    return np.cumsum(values, axis=-2) - 0.5 * values
+
+
+def _unit_vectors(theta):
+    """Link axis ``t_i`` and lateral axis ``n_i`` (world frame), each ``(..., N, 2)``."""
+    cos_theta = np.cos(theta)
+    sin_theta = np.sin(theta)
+    axis = np.stack((cos_theta, sin_theta), axis=-1)
+    lateral = np.stack((-sin_theta, cos_theta), axis=-1)
+    return axis, lateral
+
+
+def com_positions(q, params):
+    """World positions of the link centres of mass, shape ``(..., N, 2)``."""
+    q = np.asarray(q, dtype=float)
+    axis, _ = _unit_vectors(q[..., 2:])
+    return q[..., None, :2] - params.link_length * _cumulative_a(axis)
+
+
+def link_endpoints(q, params):
+    """Front ends of links 1..N followed by the tail end, shape ``(..., N+1, 2)``."""
+    q = np.asarray(q, dtype=float)
+    axis, _ = _unit_vectors(q[..., 2:])
+    steps = np.cumsum(axis, axis=-2)
+    head = q[..., None, :2]
+    return np.concatenate((head, head - params.link_length * steps), axis=-2)
+
+
+def com_velocities(q, qd, params):
+    """World velocities of the link centres of mass, shape ``(..., N, 2)``."""
+    q = np.asarray(q, dtype=float)
+    qd = np.asarray(qd, dtype=float)
+    _, lateral = _unit_vectors(q[..., 2:])
+    swing = qd[..., 2:, None] * lateral
+    return qd[..., None, :2] - params.link_length * _cumulative_a(swing)
+
+
+def head_speed(qd):
+    """Speed of the head point ``sqrt(xh_dot^2 + yh_dot^2)``, shape ``(...)``."""
+    qd = np.asarray(qd)
+    return np.hypot(qd[..., 0], qd[..., 1])
+
+
+def joint_torques(q, qd, params):
+    """Torque of spring and damper acting on each joint angle, ``-(k phi + d phi_dot)``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(..., N-1)``; positive when it drives ``phi_i`` up.
+    """
+    return -(params.spring_stiffness * joint_angles(q)
+             + params.damper_coefficient * joint_velocities(qd))
+
+
+def accelerations(q, qd, forces, params):
+    """Generalised accelerations ``q_ddot`` of equation (1), by an O(N) Newton-Euler pass.
+
+    Parameters
+    ----------
+    q, qd : array_like, shape (..., N+2)
+        Generalised coordinates and velocities.
+    forces : array_like, shape (..., N) or broadcastable
+        Force on each link's COM along its axis, pointing forward.
+    params : ChainParameters
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., N+2)
+        ``[xh_ddot, yh_ddot, theta_ddot_1 ... theta_ddot_N]``.
+
+    Notes
+    -----
+    Each link obeys ``m p_ddot_i = F_i + lambda_i - lambda_{i-1}`` and
+    ``I theta_ddot_i = tau_i - (l/2) n_i . (lambda_i + lambda_{i-1})``, where ``lambda_i`` is
+    the force link i+1 exerts on link i at joint i, ``F_i`` the drag and leg force and
+    ``tau_i`` the spring and damper torque.  The joint constraints, differentiated twice,
+    give ``G W G^T lambda = b``: symmetric positive definite and block tridiagonal with 2x2
+    blocks, solved as one banded Cholesky system for the whole batch.
+    """
+    q = np.asarray(q, dtype=float)
+    qd = np.asarray(qd, dtype=float)
+    n_links = params.n_links
+    if q.shape[-1] != n_links + 2 or qd.shape[-1] != n_links + 2:
+        raise ValueError(f'q and qd must have {n_links + 2} entries, got '
+                         f'{q.shape[-1]} and {qd.shape[-1]}')
+    if q.shape[:-1] != qd.shape[:-1]:
+        q, qd = np.broadcast_arrays(q, qd)
+    batch_shape = q.shape[:-1]
+    length = params.link_length
+    half = 0.5 * length
+    inv_mass = 1.0 / params.mass
+    inv_inertia = 1.0 / params.yaw_inertia
+
+    theta = q[..., 2:]
+    omega = qd[..., 2:]
+    cos_t = np.cos(theta)
+    sin_t = np.sin(theta)
+    # COM velocities: v_i = v_h - l (A (omega n))_i with n = (-sin, cos).
+    swing_x = omega * sin_t
+    swing_y = omega * cos_t
+    vel_x = qd[..., 0:1] + length * (np.cumsum(swing_x, axis=-1) - 0.5 * swing_x)
+    vel_y = qd[..., 1:2] - length * (np.cumsum(swing_y, axis=-1) - 0.5 * swing_y)
+    along = cos_t * vel_x + sin_t * vel_y
+    across = cos_t * vel_y - sin_t * vel_x
+    push_along = forces - params.drag_along * along
+    push_across = -params.drag_across * across
+    force_x = push_along * cos_t - push_across * sin_t
+    force_y = push_along * sin_t + push_across * cos_t
+
+    joint_torque = np.zeros(batch_shape + (n_links + 1,))
+    joint_torque[..., 1:-1] = (params.spring_stiffness * (theta[..., 1:] - theta[..., :-1])
+                               + params.damper_coefficient * (omega[..., 1:] - omega[..., :-1]))
+    link_torque = np.diff(joint_torque, axis=-1)
+
+    # Joint rows: rhs_j = g_j + g_{j+1} - a F_j + a F_{j+1}, with g = h (tau/I n - omega^2 t).
+    omega_sq = omega * omega
+    torque_term = inv_inertia * link_torque
+    swing_term_x = -half * (torque_term * sin_t + omega_sq * cos_t)
+    swing_term_y = half * (torque_term * cos_t - omega_sq * sin_t)
+    n_joints = n_links - 1
+    rhs = np.empty(batch_shape + (n_joints, 2))
+    rhs[..., 0] = (swing_term_x[..., :-1] + swing_term_x[..., 1:]
+                   + inv_mass * (force_x[..., 1:] - force_x[..., :-1]))
+    rhs[..., 1] = (swing_term_y[..., :-1] + swing_term_y[..., 1:]
+                   + inv_mass * (force_y[..., 1:] - force_y[..., :-1]))
+
+    weight = half * half * inv_inertia
+    outer_xx = weight * sin_t * sin_t
+    outer_yy = weight * cos_t * cos_t
+    outer_xy = -weight * sin_t * cos_t
+    # Upper banded storage of the interleaved (x, y) unknowns, bandwidth 3:
+    # band[3 - k, j] holds a[j - k, j].
+    band = np.zeros(batch_shape + (4, 2 * n_joints))
+    band[..., 3, 0::2] = 2.0 * inv_mass + outer_xx[..., :-1] + outer_xx[..., 1:]
+    band[..., 3, 1::2] = 2.0 * inv_mass + outer_yy[..., :-1] + outer_yy[..., 1:]
+    band[..., 2, 1::2] = outer_xy[..., :-1] + outer_xy[..., 1:]
+    band[..., 2, 2::2] = outer_xy[..., 1:-1]
+    band[..., 1, 2::2] = outer_xx[..., 1:-1] - inv_mass
+    band[..., 1, 3::2] = outer_yy[..., 1:-1] - inv_mass
+    band[..., 0, 3::2] = outer_xy[..., 1:-1]
+    constraint = _solve_stacked_bands(band, rhs)
+
+    # lambda_{i-1} acts at each link's front, lambda_i at its rear (zero beyond the ends).
+    padded_x = np.zeros(batch_shape + (n_links + 1,))
+    padded_y = np.zeros(batch_shape + (n_links + 1,))
+    padded_x[..., 1:-1] = constraint[..., 0]
+    padded_y[..., 1:-1] = constraint[..., 1]
+    sum_x = padded_x[..., 1:] + padded_x[..., :-1]
+    sum_y = padded_y[..., 1:] + padded_y[..., :-1]
+    result = np.empty(batch_shape + (n_links + 2,))
+    angular = result[..., 2:]
+    np.multiply(inv_inertia, link_torque - half * (cos_t * sum_y - sin_t * sum_x), out=angular)
+    head_x = inv_mass * (force_x[..., 0] + padded_x[..., 1])
+    head_y = inv_mass * (force_y[..., 0] + padded_y[..., 1])
+    result[..., 0] = head_x - half * (angular[..., 0] * sin_t[..., 0]
+                                      + omega_sq[..., 0] * cos_t[..., 0])
+    result[..., 1] = head_y + half * (angular[..., 0] * cos_t[..., 0]
+                                      - omega_sq[..., 0] * sin_t[..., 0])
+    return result
+
+
+_BANDED_CHOLESKY = get_lapack_funcs('pbsv', dtype=np.float64)
+
+
+def _solve_stacked_bands(band, rhs):
+    """Solve every body's SPD banded joint system in one LAPACK call.
+
+    Parameters
+    ----------
+    band : ndarray, shape (..., 4, M)
+        Upper banded storage of each body's matrix.
+    rhs : ndarray, shape (..., J, 2) with ``2 J = M``
+
+    Returns
+    -------
+    ndarray, shape (..., J, 2)
+
+    Notes
+    -----
+    Bodies of a batch are independent; laid end to end the matrix stays banded, because each
+    body's first columns carry zero super-diagonal entries.
+    """
+    if rhs.ndim > 2:
+        band = np.moveaxis(band.reshape((-1,) + band.shape[-2:]), 0, 1).reshape(4, -1)
+    _, solution, info = _BANDED_CHOLESKY(band, rhs.reshape(-1), lower=0, overwrite_ab=1,
+                                         overwrite_b=1)
+    if info != 0:
+        raise np.linalg.LinAlgError(
+            f'joint constraint system not positive definite (LAPACK pbsv info={info}); '
+            'is the state finite?')
+    return solution.reshape(rhs.shape)
+
+
+def state_derivative(state, forces, params):
+    """Time derivative of ``state = [q, qd]`` (shape ``(..., 2(N+2))``)."""
+    state = np.asarray(state, dtype=float)
+    n_coordinates = params.n_links + 2
+    q = state[..., :n_coordinates]
+    qd = state[..., n_coordinates:]
+    return np.concatenate((qd, accelerations(q, qd, forces, params)), axis=-1)
+
+
+def kinetic_energy(q, qd, params):
+    """Kinetic energy of translation and yaw of all links, shape ``(...)``."""
+    velocity = com_velocities(q, qd, params)
+    omega = np.asarray(qd, dtype=float)[..., 2:]
+    return 0.5 * (params.mass * np.sum(velocity ** 2, axis=(-2, -1))
+                  + params.yaw_inertia * np.sum(omega ** 2, axis=-1))
+
+
+def spring_energy(q, params):
+    """Elastic energy of the joint springs ``k/2 sum phi_i^2``, shape ``(...)``."""
+    return 0.5 * params.spring_stiffness * np.sum(joint_angles(q) ** 2, axis=-1)
+
+
+def power_balance(q, qd, forces, params):
+    """Instantaneous powers of the body, each shape ``(...)``.
+
+    Returns
+    -------
+    dict
+        ``forcing``: power delivered by the leg forces; ``drag``: power dissipated by the
+        ground drag (>= 0); ``damper``: power dissipated by the joint dampers (>= 0).  Their
+        balance is ``d/dt (kinetic + spring) = forcing - drag - damper``.
+    """
+    q = np.asarray(q, dtype=float)
+    qd = np.asarray(qd, dtype=float)
+    axis, lateral = _unit_vectors(q[..., 2:])
+    velocity = com_velocities(q, qd, params)
+    along = np.sum(axis * velocity, axis=-1)
+    across = np.sum(lateral * velocity, axis=-1)
+    forcing = np.sum(np.asarray(forces, dtype=float) * along, axis=-1)
+    drag = np.sum(params.drag_along * along ** 2 + params.drag_across * across ** 2, axis=-1)
+    damper = params.damper_coefficient * np.sum(joint_velocities(qd) ** 2, axis=-1)
+    return {'forcing': forcing, 'drag': drag, 'damper': damper}

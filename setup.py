@@ -1,0 +1,47 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'multileg_ros'
+
+# ROS 2 packages are not install_requires: on a ROS install they come from the distribution.
+# In a plain virtual environment, the 'ros' extra brings the ROS 2 Kilted wheels.
+ROS_WHEELS = [
+    'ros-kilted-rclpy',
+    'ros-kilted-rmw-fastrtps-cpp',
+    'ros-kilted-std-msgs',
+    'ros-kilted-sensor-msgs',
+    'ros-kilted-geometry-msgs',
+    'ros-kilted-visualization-msgs',
+    'ros-kilted-rosgraph-msgs',
+    'ros-kilted-std-srvs',
+]
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+    ],
+    python_requires='>=3.10',
+    install_requires=['setuptools', 'numpy', 'scipy', 'matplotlib', 'pyyaml', 'rosbags>=0.11'],
+    extras_require={
+        'ros': ROS_WHEELS,
+        'test': ['pytest', 'colcon-core', 'colcon-ros', 'colcon-python-setup-py',
+                 'ros-ament-package'],
+    },
+    zip_safe=True,
+    maintainer='multileg_ros maintainers',
+    maintainer_email='maintainers@multileg-ros.invalid',
+    description='Springy multi-link body of multi-legged walkers: simulation, ROS 2 nodes, '
+                'bag analysis.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'multileg = multileg_ros.cli:main',
+        ],
+    },
+)
