@@ -215,45 +215,36 @@ def accelerations(q, qd, forces, params):
     inv_mass = 1.0 / params.mass
     inv_inertia = 1.0 / params.yaw_inertia
 
+    # Plane vectors are complex numbers: link axis t = exp(i theta), lateral axis n = i t.
     theta = q[..., 2:]
     omega = qd[..., 2:]
-    cos_t = np.cos(theta)
-    sin_t = np.sin(theta)
-    # COM velocities: v_i = v_h - l (A (omega n))_i with n = (-sin, cos).
-    swing_x = omega * sin_t
-    swing_y = omega * cos_t
-    vel_x = qd[..., 0:1] + length * (np.cumsum(swing_x, axis=-1) - 0.5 * swing_x)
-    vel_y = qd[..., 1:2] - length * (np.cumsum(swing_y, axis=-1) - 0.5 * swing_y)
-    along = cos_t * vel_x + sin_t * vel_y
-    across = cos_t * vel_y - sin_t * vel_x
-    push_along = forces - params.drag_along * along
-    push_across = -params.drag_across * across
-    force_x = push_along * cos_t - push_across * sin_t
-    force_y = push_along * sin_t + push_across * cos_t
+    axis = np.exp(1j * theta)
+    swing = 1j * omega * axis
+    com_velocity = ((qd[..., 0:1] + 1j * qd[..., 1:2])
+                    - length * (np.cumsum(swing, axis=-1) - 0.5 * swing))
+    body_velocity = axis.conj() * com_velocity
+    external = (forces - params.drag_along * body_velocity.real
+                - 1j * params.drag_across * body_velocity.imag) * axis
 
     joint_torque = np.zeros(batch_shape + (n_links + 1,))
     joint_torque[..., 1:-1] = (params.spring_stiffness * (theta[..., 1:] - theta[..., :-1])
                                + params.damper_coefficient * (omega[..., 1:] - omega[..., :-1]))
     link_torque = np.diff(joint_torque, axis=-1)
 
-    # Joint rows: rhs_j = g_j + g_{j+1} - a F_j + a F_{j+1}, with g = h (tau/I n - omega^2 t).
+    # Joint rows: rhs_j = g_j + g_{j+1} + (F_{j+1} - F_j) / m, g = (l/2) t (i tau / I - omega^2).
     omega_sq = omega * omega
-    torque_term = inv_inertia * link_torque
-    swing_term_x = -half * (torque_term * sin_t + omega_sq * cos_t)
-    swing_term_y = half * (torque_term * cos_t - omega_sq * sin_t)
-    n_joints = n_links - 1
-    rhs = np.empty(batch_shape + (n_joints, 2))
-    rhs[..., 0] = (swing_term_x[..., :-1] + swing_term_x[..., 1:]
-                   + inv_mass * (force_x[..., 1:] - force_x[..., :-1]))
-    rhs[..., 1] = (swing_term_y[..., :-1] + swing_term_y[..., 1:]
-                   + inv_mass * (force_y[..., 1:] - force_y[..., :-1]))
+    swing_term = half * axis * (1j * inv_inertia * link_torque - omega_sq)
+    rhs = swing_term[..., :-1] + swing_term[..., 1:] + inv_mass * np.diff(external, axis=-1)
 
+    cos_t = axis.real
+    sin_t = axis.imag
     weight = half * half * inv_inertia
     outer_xx = weight * sin_t * sin_t
     outer_yy = weight * cos_t * cos_t
     outer_xy = -weight * sin_t * cos_t
     # Upper banded storage of the interleaved (x, y) unknowns, bandwidth 3:
     # band[3 - k, j] holds a[j - k, j].
+    n_joints = n_links - 1
     band = np.zeros(batch_shape + (4, 2 * n_joints))
     band[..., 3, 0::2] = 2.0 * inv_mass + outer_xx[..., :-1] + outer_xx[..., 1:]
     band[..., 3, 1::2] = 2.0 * inv_mass + outer_yy[..., :-1] + outer_yy[..., 1:]
@@ -262,24 +253,18 @@ def accelerations(q, qd, forces, params):
     band[..., 1, 2::2] = outer_xx[..., 1:-1] - inv_mass
     band[..., 1, 3::2] = outer_yy[..., 1:-1] - inv_mass
     band[..., 0, 3::2] = outer_xy[..., 1:-1]
-    constraint = _solve_stacked_bands(band, rhs)
 
     # lambda_{i-1} acts at each link's front, lambda_i at its rear (zero beyond the ends).
-    padded_x = np.zeros(batch_shape + (n_links + 1,))
-    padded_y = np.zeros(batch_shape + (n_links + 1,))
-    padded_x[..., 1:-1] = constraint[..., 0]
-    padded_y[..., 1:-1] = constraint[..., 1]
-    sum_x = padded_x[..., 1:] + padded_x[..., :-1]
-    sum_y = padded_y[..., 1:] + padded_y[..., :-1]
+    padded = np.zeros(batch_shape + (n_links + 1,), dtype=complex)
+    padded[..., 1:-1] = _solve_stacked_bands(band, rhs)
+    total = padded[..., 1:] + padded[..., :-1]
     result = np.empty(batch_shape + (n_links + 2,))
     angular = result[..., 2:]
-    np.multiply(inv_inertia, link_torque - half * (cos_t * sum_y - sin_t * sum_x), out=angular)
-    head_x = inv_mass * (force_x[..., 0] + padded_x[..., 1])
-    head_y = inv_mass * (force_y[..., 0] + padded_y[..., 1])
-    result[..., 0] = head_x - half * (angular[..., 0] * sin_t[..., 0]
-                                      + omega_sq[..., 0] * cos_t[..., 0])
-    result[..., 1] = head_y + half * (angular[..., 0] * cos_t[..., 0]
-                                      - omega_sq[..., 0] * sin_t[..., 0])
+    np.multiply(inv_inertia, link_torque - half * (axis.conj() * total).imag, out=angular)
+    head = (inv_mass * (external[..., 0] + padded[..., 1])
+            + half * axis[..., 0] * (1j * angular[..., 0] - omega_sq[..., 0]))
+    result[..., 0] = head.real
+    result[..., 1] = head.imag
     return result
 
 
@@ -291,28 +276,30 @@ def _solve_stacked_bands(band, rhs):
 
     Parameters
     ----------
-    band : ndarray, shape (..., 4, M)
-        Upper banded storage of each body's matrix.
-    rhs : ndarray, shape (..., J, 2) with ``2 J = M``
+    band : ndarray, shape (..., 4, 2 J)
+        Upper banded storage of each body's matrix, unknowns ordered x1, y1, x2, y2 ...
+    rhs : complex ndarray, shape (..., J)
+        Right-hand sides ``b_x + i b_y``.
 
     Returns
     -------
-    ndarray, shape (..., J, 2)
+    complex ndarray, shape (..., J)
 
     Notes
     -----
     Bodies of a batch are independent; laid end to end the matrix stays banded, because each
     body's first columns carry zero super-diagonal entries.
     """
-    if rhs.ndim > 2:
+    if rhs.ndim > 1:
         band = np.moveaxis(band.reshape((-1,) + band.shape[-2:]), 0, 1).reshape(4, -1)
-    _, solution, info = _BANDED_CHOLESKY(band, rhs.reshape(-1), lower=0, overwrite_ab=1,
+    interleaved = np.ascontiguousarray(rhs).view(np.float64).reshape(-1)
+    _, solution, info = _BANDED_CHOLESKY(band, interleaved, lower=0, overwrite_ab=1,
                                          overwrite_b=1)
     if info != 0:
         raise np.linalg.LinAlgError(
             f'joint constraint system not positive definite (LAPACK pbsv info={info}); '
             'is the state finite?')
-    return solution.reshape(rhs.shape)
+    return solution.view(complex).reshape(rhs.shape)
 
 
 def state_derivative(state, forces, params):
