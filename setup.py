@@ -42,6 +42,8 @@ setup(
     entry_points={
         'console_scripts': [
             'multileg = multileg_ros.cli:main',
+            'sim_node = multileg_ros.sim_node:main',
+            'gait_node = multileg_ros.gait_node:main',
         ],
     },
 )

@@ -249,6 +249,8 @@ def build_parser():
     add_model_arguments(single)
     single.set_defaults(handler=cmd_simulate)
 
+    from multileg_ros import cli_ros
+    cli_ros.register(commands, (_positive_float, _non_negative_float))
     return parser
 
 

@@ -1,0 +1,23 @@
+# Defaults of sim_node (dimensionless model units; the paper's Table 1).
+sim_node:
+  ros__parameters:
+    n_links: 10
+    mass: 1.0
+    yaw_inertia: 0.15
+    link_length: 1.0
+    spring_stiffness: 1.0
+    damper_coefficient: 0.5
+    drag_along: 0.5
+    drag_across: 10.0
+    integration_step: 0.01      # RK4 step [s of simulated time]
+    publish_rate: 100.0         # state messages per simulated second
+    marker_rate: 10.0           # MarkerArray messages per simulated second (0: none)
+    initial_angle: 0.01         # yaw of every link at start [rad]
+    perturbation: 1.0e-9        # std. dev. of the seeded joint-angle perturbation [rad]
+    seed: 0
+    command_timeout: 1.0        # [s] without link_forces before falling back to zero force
+    duration: 0.0               # simulated time to run, then exit (0: forever)
+    real_time_factor: 1.0       # 1: wall clock, k: k times faster, 0: as fast as possible
+    lock_step: false            # advance one step per link_forces command (deterministic)
+    publish_clock: false        # publish /clock even at real_time_factor 1
+    frame_id: odom

@@ -1,0 +1,57 @@
+"""``multileg run``: sim_node and gait_node together, without ros2 launch."""
+
+import sys
+
+from multileg_ros import gaits, processes
+
+
+def sim_and_gait(gait, duration, real_time_factor, lock_step, n_links, perturbation,
+                 extra_sim_parameters=None, env=None, stdout=None, stderr=None):
+    """Start sim_node and gait_node configured to work together; returns both processes."""
+    sim_parameters = {'duration': float(duration), 'real_time_factor': float(real_time_factor),
+                      'lock_step': lock_step, 'n_links': n_links,
+                      'perturbation': float(perturbation)}
+    sim_parameters.update(extra_sim_parameters or {})
+    owns_time = lock_step or real_time_factor != 1.0
+    gait_parameters = {'gait': gait, 'n_links': n_links, 'lock_step': lock_step,
+                       'use_sim_time': owns_time}
+    if 'integration_step' in sim_parameters:
+        gait_parameters['publish_rate'] = 1.0 / sim_parameters['integration_step']
+    sim = processes.NodeProcess('multileg_ros.sim_node', sim_parameters, env=env,
+                                stdout=stdout, stderr=stderr)
+    gait_node = processes.NodeProcess('multileg_ros.gait_node', gait_parameters, env=env,
+                                      stdout=stdout, stderr=stderr)
+    return sim, gait_node
+
+
+def cmd_run(args):
+    env = processes.ros_environment(args.domain_id)
+    nodes = sim_and_gait(args.gait, args.duration, args.real_time_factor, args.lock_step,
+                         args.n_links, args.perturbation, env=env)
+    try:
+        first = processes.wait_for_first_exit(nodes)
+        statuses = processes.stop_all(nodes)
+    except KeyboardInterrupt:
+        processes.stop_all(nodes)
+        return 0
+    status = statuses[first.name]
+    if status != 0:
+        print(f'multileg: error: {first.name} exited with status {status}', file=sys.stderr)
+    return status
+
+
+def register(commands, parser_helpers):
+    positive, non_negative = parser_helpers
+    run = commands.add_parser('run', help='run sim_node and gait_node together')
+    run.add_argument('--gait', choices=gaits.GAIT_NAMES, default='constant')
+    run.add_argument('--duration', type=non_negative, default=0.0,
+                     help='simulated seconds, then stop (0: until Ctrl-C)')
+    run.add_argument('--real-time-factor', type=non_negative, default=1.0,
+                     help='1: wall clock, k: k times faster, 0: as fast as possible')
+    run.add_argument('--lock-step', action='store_true',
+                     help='deterministic: the simulator waits for each command')
+    run.add_argument('--n-links', type=int, default=10)
+    run.add_argument('--perturbation', type=non_negative, default=1e-9)
+    run.add_argument('--domain-id', type=int, default=None,
+                     help='ROS_DOMAIN_ID for both nodes (default: inherited)')
+    run.set_defaults(handler=cmd_run)

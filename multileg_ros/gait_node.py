@@ -1,0 +1,105 @@
+"""gait_node: publishes the per-link force commands of a gait on ``link_forces``."""
+
+import math
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64MultiArray
+
+from multileg_ros import conversions, gaits, node_parameters
+from multileg_ros.node_main import run_node
+from multileg_ros.node_parameters import ParameterSpec
+
+NODE_NAME = 'gait_node'
+COMMAND_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+LOCK_STEP_CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
+WAVE_FIELDS = ('amplitude', 'offset', 'period', 'phase_lag')
+
+PARAMETERS = [
+    ParameterSpec('gait', 'force pattern; switching keeps the phase of the wave',
+                  choices=gaits.GAIT_NAMES),
+    ParameterSpec('n_links', 'number of links N (one force each)', 2, 100000, read_only=True),
+    ParameterSpec('amplitude', 'amplitude of the force wave (ignored by constant)', 0.0, 1e9),
+    ParameterSpec('offset', 'mean force on each link', -1e9, 1e9),
+    ParameterSpec('period', 'period of the force wave [s]', 0.0, 1e9, exclusive_minimum=True),
+    ParameterSpec('phase_lag', 'phase difference between neighbouring links [rad]; its sign '
+                  'comes from the gait', 0.0, math.pi),
+    ParameterSpec('publish_rate', 'commands per second of the node clock (ignored in '
+                  'lock_step)', 0.0, 1e6, exclusive_minimum=True, read_only=True),
+    ParameterSpec('lock_step', 'answer each /clock tick of a lock-step sim_node with the '
+                  'command for that time', read_only=True),
+]
+
+
+def gait_from_values(values):
+    return gaits.make_gait(values['gait'], *(values[field] for field in WAVE_FIELDS))
+
+
+def check_parameters(values):
+    try:
+        gait_from_values(values)
+    except ValueError as error:
+        return str(error)
+    return None
+
+
+class GaitNode(Node):
+    """Evaluates the gait at the node clock's time and publishes ``link_forces``."""
+
+    NODE_NAME = NODE_NAME
+
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, **kwargs)
+        values = node_parameters.declare(self, NODE_NAME, PARAMETERS, check_parameters)
+        self.n_links = values['n_links']
+        self.gait = gait_from_values(values)
+        self.add_post_set_parameters_callback(self._on_parameters_set)
+        self.publisher = self.create_publisher(Float64MultiArray, 'link_forces', COMMAND_QOS)
+        self.published = 0
+        if values['lock_step']:
+            self.pending_clock_ns = None
+            self.answered_clock_ns = None
+            self.create_subscription(Clock, '/clock', self._on_clock, LOCK_STEP_CLOCK_QOS)
+            self.timer = self.create_timer(0.01, self._answer_pending)
+        else:
+            self.timer = self.create_timer(1.0 / values['publish_rate'], self._on_timer)
+        self.get_logger().info(f'{self.gait.name} gait for {self.n_links} links'
+                               + (', lock-step' if values['lock_step'] else ''))
+
+    def _on_parameters_set(self, parameters):
+        changed = {parameter.name for parameter in parameters}
+        if changed & {'gait', *WAVE_FIELDS}:
+            values = {name: self.get_parameter(name).value for name in ('gait',) + WAVE_FIELDS}
+            self.gait = gait_from_values(values)
+            self.get_logger().info(f'switched to the {self.gait.name} gait')
+
+    def publish_at(self, time_ns):
+        forces = self.gait.forces(time_ns * 1e-9, self.n_links)
+        self.publisher.publish(conversions.forces_msg(forces))
+        self.published += 1
+
+    def _on_timer(self):
+        self.publish_at(self.get_clock().now().nanoseconds)
+
+    def _on_clock(self, msg):
+        self.pending_clock_ns = conversions.time_ns_of(msg.clock)
+        self._answer_pending()
+
+    def _answer_pending(self):
+        """Answer the newest clock tick once, after the simulator's subscription has matched."""
+        if self.pending_clock_ns is None or self.pending_clock_ns == self.answered_clock_ns:
+            return
+        if self.publisher.get_subscription_count() == 0:
+            return
+        self.answered_clock_ns = self.pending_clock_ns
+        self.publish_at(self.pending_clock_ns)
+
+
+def main(args=None):
+    return run_node(GaitNode, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

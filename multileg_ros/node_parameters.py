@@ -1,0 +1,151 @@
+"""Declaring and validating node parameters from one table per node.
+
+Each node lists its parameters once, as :class:`ParameterSpec` rows; the defaults come from
+``config/<node>.yaml`` (installed to ``share/multileg_ros/config``).  A set-parameters
+callback refuses a value with a reason that names it.
+"""
+
+from dataclasses import dataclass
+import math
+import os
+from pathlib import Path
+import sys
+
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+import yaml
+
+PACKAGE = 'multileg_ros'
+
+
+@dataclass(frozen=True)
+class ParameterSpec:
+    """One parameter: its description, bounds and whether it may change at run time.
+
+    ``minimum``/``maximum`` are inclusive unless ``exclusive_minimum`` is set; ``choices``
+    restricts a string.
+    """
+
+    name: str
+    description: str
+    minimum: float = None
+    maximum: float = None
+    exclusive_minimum: bool = False
+    read_only: bool = False
+    choices: tuple = None
+
+    def descriptor(self, default):
+        descriptor = ParameterDescriptor(name=self.name, description=self.description,
+                                         read_only=self.read_only)
+        if self.choices:
+            descriptor.additional_constraints = 'one of: ' + ', '.join(self.choices)
+        if isinstance(default, bool) or (self.minimum is None and self.maximum is None):
+            return descriptor
+        if isinstance(default, int):
+            descriptor.integer_range = [IntegerRange(
+                from_value=int(self.minimum), to_value=int(self.maximum), step=1)]
+        elif isinstance(default, float):
+            low = -sys.float_info.max if self.minimum is None else float(self.minimum)
+            high = sys.float_info.max if self.maximum is None else float(self.maximum)
+            descriptor.floating_point_range = [FloatingPointRange(
+                from_value=low, to_value=high, step=0.0)]
+        return descriptor
+
+    def problem(self, value):
+        """Why ``value`` is refused, or ``None``."""
+        if self.choices is not None:
+            if value not in self.choices:
+                return f'{self.name} must be one of {", ".join(self.choices)}, got {value!r}'
+            return None
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            return None
+        if not math.isfinite(value):
+            return f'{self.name} must be finite, got {value}'
+        if self.minimum is not None:
+            if self.exclusive_minimum and value <= self.minimum:
+                return f'{self.name} must be greater than {self.minimum:g}, got {value}'
+            if value < self.minimum:
+                return f'{self.name} must be at least {self.minimum:g}, got {value}'
+        if self.maximum is not None and value > self.maximum:
+            return f'{self.name} must be at most {self.maximum:g}, got {value}'
+        return None
+
+
+def config_file(node_name):
+    """Path of ``<node_name>.yaml``: installed share directory first, then the source tree."""
+    candidates = []
+    try:
+        from ament_index_python.packages import (get_package_share_directory,
+                                                 PackageNotFoundError)
+        try:
+            candidates.append(Path(get_package_share_directory(PACKAGE)) / 'config')
+        except (PackageNotFoundError, ValueError, LookupError, OSError):
+            pass
+    except ImportError:
+        pass
+    candidates.append(Path(sys.prefix) / 'share' / PACKAGE / 'config')
+    candidates.append(Path(__file__).resolve().parent.parent / 'config')
+    override = os.environ.get('MULTILEG_ROS_CONFIG_DIR')
+    if override:
+        candidates.insert(0, Path(override))
+    for directory in candidates:
+        path = directory / f'{node_name}.yaml'
+        if path.is_file():
+            return path
+    raise FileNotFoundError(f'no {node_name}.yaml in ' + ', '.join(map(str, candidates)))
+
+
+def default_values(node_name):
+    """The ``ros__parameters`` of ``config/<node_name>.yaml`` as a dict."""
+    with open(config_file(node_name)) as stream:
+        document = yaml.safe_load(stream)
+    return document[node_name]['ros__parameters']
+
+
+def declare(node, node_name, specs, validate=None):
+    """Declare ``specs`` on ``node`` with the YAML defaults and install the validating callback.
+
+    Parameters
+    ----------
+    validate : callable, optional
+        ``validate(candidate: dict) -> str or None``: checks that need several values; gets
+        the values the node would have after the change.
+
+    Returns
+    -------
+    dict
+        The declared values by name.
+    """
+    defaults = default_values(node_name)
+    missing = [spec.name for spec in specs if spec.name not in defaults]
+    if missing:
+        raise KeyError(f'{node_name}.yaml lacks defaults for: {", ".join(missing)}')
+    by_name = {spec.name: spec for spec in specs}
+
+    def on_set(parameters):
+        candidate = {name: node.get_parameter(name).value for name in by_name
+                     if node.has_parameter(name)}
+        for parameter in parameters:
+            spec = by_name.get(parameter.name)
+            if spec is None:
+                continue
+            reason = spec.problem(parameter.value)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+            candidate[parameter.name] = parameter.value
+        if validate is not None and len(candidate) == len(by_name):
+            reason = validate(candidate)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(on_set)
+    declared = node.declare_parameters('', [
+        (spec.name, defaults[spec.name], spec.descriptor(defaults[spec.name]))
+        for spec in specs])
+    values = {parameter.name: parameter.value for parameter in declared}
+    if validate is not None:
+        reason = validate(values)
+        if reason:
+            raise ValueError(reason)
+    return values

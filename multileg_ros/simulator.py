@@ -1,0 +1,138 @@
+"""A stepping simulator of one body, as a node drives it: hold a command, advance, read out.
+
+Pure numpy; the node converts messages and calls this.  Time is kept as an integer step
+count so that stamps are exact multiples of the step.
+"""
+
+import math
+
+import numpy as np
+
+from multileg_ros import model
+from multileg_ros.simulation import PAPER_INITIAL_ANGLE, RK4Stepper, initial_state, split_state
+
+__all__ = ['ChainSimulator', 'validate_forces']
+
+
+def validate_forces(values, n_links):
+    """A force command as a float array of length ``n_links``.
+
+    Raises
+    ------
+    ValueError
+        Naming the problem: wrong length, or which entry is not finite.
+    """
+    forces = np.asarray(values, dtype=float).reshape(-1)
+    if forces.size != n_links:
+        raise ValueError(f'expected {n_links} forces, got {forces.size}')
+    bad = np.flatnonzero(~np.isfinite(forces))
+    if bad.size:
+        raise ValueError(f'force {bad[0] + 1} of {n_links} is {forces[bad[0]]}')
+    return forces
+
+
+class ChainSimulator:
+    """One body integrated with fixed RK4 steps under a held force command.
+
+    Parameters
+    ----------
+    params : multileg_ros.model.ChainParameters
+    step : float
+        Integration step; it must be a whole number of nanoseconds.
+    initial_angle, perturbation, seed
+        Initial state, as in :func:`multileg_ros.simulation.initial_state`.
+    """
+
+    def __init__(self, params, step, initial_angle=PAPER_INITIAL_ANGLE, perturbation=0.0,
+                 seed=0):
+        self.params = params
+        self.stepper = RK4Stepper(params, step)
+        self.step_ns = int(round(step * 1e9))
+        if self.step_ns <= 0 or abs(self.step_ns - step * 1e9) > 1e-3:
+            raise ValueError(f'step must be a whole number of nanoseconds, got {step}')
+        self.forces = np.zeros(params.n_links)
+        self.reset(initial_angle, perturbation, seed)
+
+    def reset(self, initial_angle=None, perturbation=None, seed=None):
+        """Back to the initial state at time 0 (arguments left ``None`` keep their values)."""
+        if initial_angle is not None:
+            self.initial_angle = initial_angle
+        if perturbation is not None:
+            self.perturbation = perturbation
+        if seed is not None:
+            self.seed = seed
+        self.state = initial_state(self.params, self.initial_angle, self.perturbation,
+                                   self.seed)
+        self.step_index = 0
+        self.failed = False
+
+    @property
+    def step_size(self):
+        return self.stepper.step_size
+
+    @property
+    def time(self):
+        """Simulated time [s]."""
+        return self.step_index * self.stepper.step_size
+
+    @property
+    def time_ns(self):
+        """Simulated time as integer nanoseconds."""
+        return self.step_index * self.step_ns
+
+    def set_forces(self, values):
+        """Hold a new force command (validated, see :func:`validate_forces`)."""
+        self.forces = validate_forces(values, self.params.n_links)
+
+    def zero_forces(self):
+        self.forces = np.zeros(self.params.n_links)
+
+    def advance(self, n_steps=1):
+        """Advance ``n_steps`` steps; returns ``False`` (and sets ``failed``) on a non-finite state.
+
+        The last finite state is kept when the integration fails.
+        """
+        if self.failed:
+            return False
+        for _ in range(n_steps):
+            new_state = self.stepper.step(self.state, self.forces)
+            if not np.all(np.isfinite(new_state)):
+                self.failed = True
+                return False
+            self.state = new_state
+            self.step_index += 1
+        return True
+
+    @property
+    def q(self):
+        return split_state(self.state, self.params)[0]
+
+    @property
+    def qd(self):
+        return split_state(self.state, self.params)[1]
+
+    def joint_names(self):
+        return [f'joint{j}' for j in range(1, self.params.n_links)]
+
+    def joint_readout(self):
+        """Joint angles [rad], rates [rad/s] and spring + damper torques, each ``(N-1,)``."""
+        q, qd = self.q, self.qd
+        return (model.joint_angles(q), model.joint_velocities(qd),
+                model.joint_torques(q, qd, self.params))
+
+    def head_pose(self):
+        """Head point and head-link yaw: ``(x, y, yaw)``."""
+        q = self.q
+        return float(q[0]), float(q[1]), float(q[2])
+
+    def head_velocity(self):
+        """Head point velocity and head-link yaw rate: ``(vx, vy, yaw_rate)``."""
+        qd = self.qd
+        return float(qd[0]), float(qd[1]), float(qd[2])
+
+    def link_endpoints(self):
+        """Ends of the links from head to tail, ``(N+1, 2)``."""
+        return model.link_endpoints(self.q, self.params)
+
+    def head_speed(self):
+        return math.hypot(*self.qd[:2])
