@@ -181,7 +181,8 @@ class SimNode(Node):
             if sim.step_index % self.publish_every == 0:
                 self._publish_state()
             if self.duration_steps is not None and sim.step_index >= self.duration_steps:
-                self._publish_state()
+                if sim.step_index % self.publish_every:
+                    self._publish_state()
                 self.finished = True
                 self.get_logger().info(f'reached duration {sim.time:g} s; stopping')
                 return

@@ -1,0 +1,109 @@
+"""Real nodes in real processes, and an in-test rclpy participant on its own domain."""
+
+import itertools
+import os
+from pathlib import Path
+import subprocess
+import sys
+import time
+
+import pytest
+
+from multileg_ros.processes import parameter_arguments, ros_environment
+
+BIN = Path(sys.executable).parent
+_domain_counter = itertools.count()
+
+
+def fresh_domain_id():
+    """A ROS_DOMAIN_ID of this test alone (parallel pytest processes differ by pid)."""
+    return 1 + (os.getpid() * 13 + next(_domain_counter)) % 100
+
+
+def start_console_script(name, parameters, domain_id, extra_args=()):
+    """Start an installed console script the way a user types it."""
+    executable = BIN / name
+    assert executable.exists(), f'{executable} is not installed'
+    command = [str(executable)] + parameter_arguments(parameters) + list(extra_args)
+    return subprocess.Popen(command, env=ros_environment(domain_id), stdin=subprocess.DEVNULL,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def stop(process, timeout=15.0):
+    """SIGINT the process; returns (exit status, its output)."""
+    if process.poll() is None:
+        process.send_signal(2)
+    try:
+        output, _ = process.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        output, _ = process.communicate()
+        pytest.fail(f'process did not stop on SIGINT:\n{output}')
+    return process.returncode, output
+
+
+class Participant:
+    """An rclpy node in the test process, on the given domain."""
+
+    def __init__(self, domain_id, name='test_participant'):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = Node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def spin_until(self, predicate, timeout, what='condition'):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if predicate():
+                return
+            self.executor.spin_once(timeout_sec=0.05)
+        if not predicate():
+            pytest.fail(f'timed out after {timeout} s waiting for {what}')
+
+    def spin_for(self, seconds):
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def call(self, service_type, name, request, timeout=10.0):
+        client = self.node.create_client(service_type, name)
+        self.spin_until(lambda: client.service_is_ready(), timeout, f'service {name}')
+        future = client.call_async(request)
+        self.spin_until(future.done, timeout, f'answer of {name}')
+        return future.result()
+
+    def set_parameters(self, node_name, **values):
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+        request = SetParameters.Request(
+            parameters=[Parameter(k, value=v).to_parameter_msg() for k, v in values.items()])
+        return self.call(SetParameters, f'/{node_name}/set_parameters', request).results
+
+    def get_parameter(self, node_name, name):
+        from rcl_interfaces.srv import GetParameters
+        from rclpy.parameter import parameter_value_to_python
+        response = self.call(GetParameters, f'/{node_name}/get_parameters',
+                             GetParameters.Request(names=[name]))
+        return parameter_value_to_python(response.values[0])
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+@pytest.fixture
+def domain_id():
+    return fresh_domain_id()
+
+
+@pytest.fixture
+def participant(domain_id):
+    p = Participant(domain_id)
+    yield p
+    p.close()

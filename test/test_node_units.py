@@ -1,0 +1,120 @@
+"""The node classes in-process: parameter validation, command handling, conversions."""
+
+import math
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.parameter import Parameter
+from std_srvs.srv import Trigger
+
+from multileg_ros import conversions
+from multileg_ros.gait_node import GaitNode
+from multileg_ros.sim_node import SimNode
+from ros_helpers import fresh_domain_id
+
+
+@pytest.fixture
+def context():
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=fresh_domain_id())
+    yield ctx
+    ctx.try_shutdown()
+
+
+@pytest.fixture
+def sim(context):
+    node = SimNode(context=context, parameter_overrides=[
+        Parameter('real_time_factor', value=0.0), Parameter('perturbation', value=0.0),
+        Parameter('command_timeout', value=0.5)])
+    node.timer.cancel()
+    yield node
+    node.destroy_node()
+
+
+@pytest.mark.parametrize('name, value, reason', [
+    ('command_timeout', 0.0, 'command_timeout must be greater than 0'),
+    ('perturbation', 2.0, 'out of range'),
+    ('n_links', 12, 'read-only'),
+    ('real_time_factor', 2.0, 'read-only'),
+    ('initial_angle', math.nan, 'initial_angle out of range'),
+])
+def test_sim_node_refuses_bad_values_with_a_reason(sim, name, value, reason):
+    before = sim.get_parameter(name).value
+    result = sim.set_parameters([Parameter(name, value=value)])[0]
+    assert not result.successful
+    assert reason in result.reason
+    assert sim.get_parameter(name).value == before or math.isnan(value)
+
+
+def test_sim_node_accepts_a_good_value(sim):
+    assert sim.set_parameters([Parameter('command_timeout', value=2.5)])[0].successful
+    assert sim.get_parameter('command_timeout').value == 2.5
+
+
+def test_command_is_held_then_times_out(sim):
+    sim._on_command(conversions.forces_msg([1.1] * 10))
+    np.testing.assert_array_equal(sim.sim.forces, 1.1)
+    sim._advance(40)
+    np.testing.assert_array_equal(sim.sim.forces, 1.1)
+    sim._advance(20)
+    assert not sim.sim.forces.any() and sim.command_timed_out
+
+
+def test_malformed_command_keeps_last_good_one(sim):
+    sim._on_command(conversions.forces_msg([0.7] * 10))
+    for bad in ([1.0] * 9, [1.0] * 9 + [math.inf], [math.nan] * 10):
+        sim._on_command(conversions.forces_msg(bad))
+    assert sim.rejected_commands == 3 and sim.accepted_commands == 1
+    np.testing.assert_array_equal(sim.sim.forces, 0.7)
+
+
+def test_non_finite_state_stops_integration_until_reset(sim):
+    sim._on_command(conversions.forces_msg([1e308] * 10))
+    sim._advance(200)
+    assert sim.sim.failed
+    stopped_at = sim.sim.step_index
+    sim._advance(10)
+    assert sim.sim.step_index == stopped_at
+    assert np.all(np.isfinite(sim.sim.state))
+    response = sim._on_reset(Trigger.Request(), Trigger.Response())
+    assert response.success and not sim.sim.failed and sim.sim.step_index == 0
+    sim._on_command(conversions.forces_msg([1.1] * 10))
+    sim._advance(5)
+    assert sim.sim.step_index == 5
+
+
+def test_gait_node_switch_keeps_phase(context):
+    node = GaitNode(context=context, parameter_overrides=[Parameter('gait', value='direct')])
+    try:
+        t_ns = 2_345_000_000
+        before = node.gait.forces(t_ns * 1e-9, 10)
+        assert node.set_parameters([Parameter('gait', value='retrograde')])[0].successful
+        after = node.gait.forces(t_ns * 1e-9, 10)
+        # Head link: the two waves differ only in the sign of the per-link lag.
+        phase = 2 * math.pi * t_ns * 1e-9 / 6
+        assert before[0] == pytest.approx(1.1 * math.sin(phase + 2 * math.pi / 10) + 1.1)
+        assert after[0] == pytest.approx(1.1 * math.sin(phase - 2 * math.pi / 10) + 1.1)
+        refused = node.set_parameters([Parameter('gait', value='gallop')])[0]
+        assert not refused.successful and 'gallop' in refused.reason
+        assert node.gait.name == 'retrograde'
+    finally:
+        node.destroy_node()
+
+
+def test_conversions_round_trip():
+    forces = [0.5 * i for i in range(10)]
+    msg = conversions.forces_msg(forces)
+    assert msg.layout.dim[0].size == 10
+    np.testing.assert_array_equal(conversions.forces_from_msg(msg, 10), forces)
+    with pytest.raises(ValueError, match='expected 12 forces, got 10'):
+        conversions.forces_from_msg(msg, 12)
+    pose = conversions.head_pose_msg(1_500_000_001, 1.0, -2.0, 2.5)
+    assert conversions.time_ns_of(pose.header.stamp) == 1_500_000_001
+    assert conversions.yaw_of(pose.pose.orientation) == pytest.approx(2.5)
+    assert pose.header.frame_id == 'odom'
+    joints = conversions.joint_state_msg(7, ['joint1'], [0.1], [0.2], [0.3])
+    assert list(joints.position) == [0.1] and list(joints.effort) == [0.3]
+    markers = conversions.body_markers_msg(0, np.zeros((11, 2)))
+    assert len(markers.markers[0].points) == 11
