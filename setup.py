@@ -44,6 +44,7 @@ setup(
             'multileg = multileg_ros.cli:main',
             'sim_node = multileg_ros.sim_node:main',
             'gait_node = multileg_ros.gait_node:main',
+            'bag_recorder = multileg_ros.bag_recorder:main',
         ],
     },
 )

@@ -18,6 +18,8 @@ sim_node:
     command_timeout: 1.0        # [s] without link_forces before falling back to zero force
     duration: 0.0               # simulated time to run, then exit (0: forever)
     real_time_factor: 1.0       # 1: wall clock, k: k times faster, 0: as fast as possible
-    lock_step: false            # advance one step per link_forces command (deterministic)
+    lock_step: false            # advance steps_per_command steps per link_forces command
+    steps_per_command: 1        # integration steps per command period in lock_step
+    wait_for_subscribers: 0     # hold the start until the state topics have this many readers
     publish_clock: false        # publish /clock even at real_time_factor 1
     frame_id: odom

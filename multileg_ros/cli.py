@@ -249,8 +249,9 @@ def build_parser():
     add_model_arguments(single)
     single.set_defaults(handler=cmd_simulate)
 
-    from multileg_ros import cli_ros
+    from multileg_ros import cli_bags, cli_ros
     cli_ros.register(commands, (_positive_float, _non_negative_float))
+    cli_bags.register(commands, (_positive_float, _non_negative_float))
     return parser
 
 

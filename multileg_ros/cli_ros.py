@@ -12,9 +12,11 @@ def sim_and_gait(gait, duration, real_time_factor, lock_step, n_links, perturbat
                       'lock_step': lock_step, 'n_links': n_links,
                       'perturbation': float(perturbation)}
     sim_parameters.update(extra_sim_parameters or {})
-    owns_time = lock_step or real_time_factor != 1.0
+    # In lock-step the gait answers each /clock tick itself; otherwise it follows the
+    # simulator's time whenever the simulator owns it.
+    follows_sim_time = not lock_step and real_time_factor != 1.0
     gait_parameters = {'gait': gait, 'n_links': n_links, 'lock_step': lock_step,
-                       'use_sim_time': owns_time}
+                       'use_sim_time': follows_sim_time}
     if 'integration_step' in sim_parameters:
         gait_parameters['publish_rate'] = 1.0 / sim_parameters['integration_step']
     sim = processes.NodeProcess('multileg_ros.sim_node', sim_parameters, env=env,

@@ -48,8 +48,8 @@ def head_pose_msg(time_ns, x, y, yaw, frame_id=WORLD_FRAME):
     msg = PoseStamped()
     msg.header.stamp = time_msg(time_ns)
     msg.header.frame_id = frame_id
-    msg.pose.position.x = x
-    msg.pose.position.y = y
+    msg.pose.position.x = float(x)
+    msg.pose.position.y = float(y)
     msg.pose.orientation.z = math.sin(0.5 * yaw)
     msg.pose.orientation.w = math.cos(0.5 * yaw)
     return msg
@@ -64,9 +64,9 @@ def head_twist_msg(time_ns, vx, vy, yaw_rate, frame_id=WORLD_FRAME):
     msg = TwistStamped()
     msg.header.stamp = time_msg(time_ns)
     msg.header.frame_id = frame_id
-    msg.twist.linear.x = vx
-    msg.twist.linear.y = vy
-    msg.twist.angular.z = yaw_rate
+    msg.twist.linear.x = float(vx)
+    msg.twist.linear.y = float(vy)
+    msg.twist.angular.z = float(yaw_rate)
     return msg
 
 

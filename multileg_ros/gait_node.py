@@ -8,7 +8,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
 from multileg_ros import conversions, gaits, node_parameters
-from multileg_ros.node_main import run_node
+from multileg_ros.node_main import run_node, STEADY_CLOCK
 from multileg_ros.node_parameters import ParameterSpec
 
 NODE_NAME = 'gait_node'
@@ -60,9 +60,8 @@ class GaitNode(Node):
         self.published = 0
         if values['lock_step']:
             self.pending_clock_ns = None
-            self.answered_clock_ns = None
             self.create_subscription(Clock, '/clock', self._on_clock, LOCK_STEP_CLOCK_QOS)
-            self.timer = self.create_timer(0.01, self._answer_pending)
+            self.timer = self.create_timer(0.01, self._answer_pending, clock=STEADY_CLOCK)
         else:
             self.timer = self.create_timer(1.0 / values['publish_rate'], self._on_timer)
         self.get_logger().info(f'{self.gait.name} gait for {self.n_links} links'
@@ -88,13 +87,11 @@ class GaitNode(Node):
         self._answer_pending()
 
     def _answer_pending(self):
-        """Answer the newest clock tick once, after the simulator's subscription has matched."""
-        if self.pending_clock_ns is None or self.pending_clock_ns == self.answered_clock_ns:
+        """Answer each clock tick once a subscriber of link_forces has matched."""
+        if self.pending_clock_ns is None or self.publisher.get_subscription_count() == 0:
             return
-        if self.publisher.get_subscription_count() == 0:
-            return
-        self.answered_clock_ns = self.pending_clock_ns
-        self.publish_at(self.pending_clock_ns)
+        time_ns, self.pending_clock_ns = self.pending_clock_ns, None
+        self.publish_at(time_ns)
 
 
 def main(args=None):

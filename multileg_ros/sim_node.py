@@ -3,6 +3,7 @@
 import math
 import time
 
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from geometry_msgs.msg import PoseStamped, TwistStamped
@@ -14,17 +15,20 @@ from visualization_msgs.msg import MarkerArray
 
 from multileg_ros import conversions, node_parameters
 from multileg_ros.model import ChainParameters
-from multileg_ros.node_main import run_node
+from multileg_ros.node_main import run_node, STEADY_CLOCK
 from multileg_ros.node_parameters import ParameterSpec
 from multileg_ros.simulator import ChainSimulator
 
 NODE_NAME = 'sim_node'
-STATE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+# Transient-local: a recorder whose reader matches a moment late still gets the first states.
+STATE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 COMMAND_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 # A late subscriber (a lock-step gait_node) still gets the current time.
 CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 MAX_CATCH_UP_WALL = 0.1
+LOCK_STEP_RETRY_WALL = 1.0
 
 _MODEL = 'model parameter (dimensionless, read-only): '
 PARAMETERS = [
@@ -60,7 +64,12 @@ PARAMETERS = [
                   0.0, 1e12, read_only=True),
     ParameterSpec('real_time_factor', 'simulated seconds per wall second (0: as fast as '
                   'possible)', 0.0, 1e6, read_only=True),
-    ParameterSpec('lock_step', 'advance one step per link_forces command, waiting for it',
+    ParameterSpec('lock_step', 'advance steps_per_command steps per link_forces command, '
+                  'waiting for it', read_only=True),
+    ParameterSpec('steps_per_command', 'integration steps per command period in lock_step', 1,
+                  1000000, read_only=True),
+    ParameterSpec('wait_for_subscribers', 'hold the start until joint_states, head_pose and '
+                  'head_twist each have this many subscribers (e.g. a recorder)', 0, 1000,
                   read_only=True),
     ParameterSpec('publish_clock', 'publish /clock even at real_time_factor 1',
                   read_only=True),
@@ -121,6 +130,7 @@ class SimNode(Node):
         self.joint_pub = self.create_publisher(JointState, 'joint_states', STATE_QOS)
         self.pose_pub = self.create_publisher(PoseStamped, 'head_pose', STATE_QOS)
         self.twist_pub = self.create_publisher(TwistStamped, 'head_twist', STATE_QOS)
+        self.applied_pub = self.create_publisher(JointState, 'applied_forces', STATE_QOS)
         self.marker_pub = self.create_publisher(MarkerArray, 'body_markers', 10)
         self.clock_pub = (self.create_publisher(Clock, '/clock', CLOCK_QOS)
                           if self.owns_time else None)
@@ -135,22 +145,51 @@ class SimNode(Node):
         self.accepted_commands = 0
         self.last_command_step = None
         self.command_timed_out = False
+        self.steps_per_command = values['steps_per_command']
+        self.link_names = [f'link{i}' for i in range(1, params.n_links + 1)]
+        self.next_progress = 1
+        self.started = False
+        self.final_command_pending = False
+        self.published_states = 0
+        self.timer = None
+        self.wall_origin_ns = time.time_ns()
+        self._anchor()
+        self.wait_for_subscribers = values['wait_for_subscribers']
+        if self.wait_for_subscribers > 0:
+            self.get_logger().info(f'waiting for {self.wait_for_subscribers} subscriber(s) of '
+                                   'the state topics')
+            self.start_timer = self.create_timer(0.05, self._start_when_subscribed,
+                                                  clock=STEADY_CLOCK)
+        else:
+            self._start()
+
+    def _start_when_subscribed(self):
+        if all(publisher.get_subscription_count() >= self.wait_for_subscribers
+               for publisher in (self.joint_pub, self.pose_pub, self.twist_pub)):
+            self.start_timer.cancel()
+            self._start()
+
+    def _start(self):
+        step = self.sim.step_size
+        self.started = True
         self.wall_origin_ns = time.time_ns()
         self._anchor()
         self._publish_state()
+        self._publish_applied_forces()
         if self.lock_step:
             self._publish_clock()
-            self.timer = None
-            mode = 'lock-step: one step per link_forces command'
+            self.timer = self.create_timer(LOCK_STEP_RETRY_WALL, self._repeat_clock,
+                                           clock=STEADY_CLOCK)
+            mode = (f'lock-step: {self.steps_per_command} step(s) per link_forces command')
         elif self.real_time_factor == 0.0:
-            self.timer = self.create_timer(0.0, self._run_fast)
+            self.timer = self.create_timer(0.0, self._run_fast, clock=STEADY_CLOCK)
             mode = 'as fast as possible'
         else:
             period = self.publish_every * step / self.real_time_factor
-            self.timer = self.create_timer(period, self._run_paced)
+            self.timer = self.create_timer(period, self._run_paced, clock=STEADY_CLOCK)
             mode = f'real-time factor {self.real_time_factor:g}'
         self.get_logger().info(
-            f'simulating N={params.n_links} links, step {step:g} s, publishing every '
+            f'simulating N={self.sim.params.n_links} links, step {step:g} s, publishing every '
             f'{self.publish_every} steps, {mode}'
             + (', publishing /clock' if self.owns_time else ''))
 
@@ -180,15 +219,38 @@ class SimNode(Node):
                 return
             if sim.step_index % self.publish_every == 0:
                 self._publish_state()
-            if self.duration_steps is not None and sim.step_index >= self.duration_steps:
-                if sim.step_index % self.publish_every:
-                    self._publish_state()
-                self.finished = True
-                self.get_logger().info(f'reached duration {sim.time:g} s; stopping')
-                return
+            if self.duration_steps is not None:
+                self._report_progress()
+                if sim.step_index >= self.duration_steps:
+                    if sim.step_index % self.publish_every:
+                        self._publish_state()
+                    self.get_logger().info(f'reached duration {sim.time:g} s after publishing '
+                                           f'{self.published_states} states; stopping')
+                    if self.lock_step:
+                        # Stay for the command of the final time, so that applied_forces
+                        # covers every published state.
+                        self.final_command_pending = True
+                    else:
+                        self.finished = True
+                    return
+
+    def _report_progress(self):
+        if 10 * self.sim.step_index >= self.next_progress * self.duration_steps:
+            self.get_logger().info(f'progress {10 * self.next_progress} % '
+                                   f'(t = {self.sim.time:g} s)')
+            self.next_progress += 1
+
+    def _repeat_clock(self):
+        """Publish the awaited time again when no command came for it (a lost first answer)."""
+        waited = time.monotonic() - self.anchor_wall
+        if self.final_command_pending and waited > LOCK_STEP_RETRY_WALL:
+            self.finished = True
+        elif (not self.paused and not self.finished and not self.sim.failed
+                and waited > LOCK_STEP_RETRY_WALL):
+            self._publish_clock()
 
     def _run_fast(self):
-        if not self.paused:
+        if not self.paused and not self.finished:
             self._advance(self.publish_every)
 
     def _run_paced(self):
@@ -215,6 +277,7 @@ class SimNode(Node):
         waited = (self.sim.step_index - self.last_command_step) * self.sim.step_size
         if waited > self.config['command_timeout']:
             self.sim.zero_forces()
+            self._publish_applied_forces()
             self.command_timed_out = True
             self.get_logger().warning(
                 f'no link_forces for {waited:.3g} s (command_timeout); force set to zero')
@@ -232,12 +295,18 @@ class SimNode(Node):
         self.sim.forces = forces
         self.accepted_commands += 1
         self.last_command_step = self.sim.step_index
+        if self.started:
+            self._publish_applied_forces()
+        if self.final_command_pending:
+            self.finished = True
+            return
         if self.command_timed_out:
             self.command_timed_out = False
             self.get_logger().info('link_forces resumed')
-        if self.lock_step and not self.paused:
-            self._advance(1)
+        if self.lock_step and self.started and not self.paused and not self.finished:
+            self._advance(self.steps_per_command)
             self._publish_clock()
+            self.anchor_wall = time.monotonic()
 
     def _on_reset(self, request, response):
         self.sim.reset(self.get_parameter('initial_angle').value,
@@ -247,8 +316,11 @@ class SimNode(Node):
         self.last_command_step = None
         self.command_timed_out = False
         self.finished = False
+        self.final_command_pending = False
+        self.next_progress = 1
         self._anchor()
         self._publish_state()
+        self._publish_applied_forces()
         if self.lock_step:
             self._publish_clock()
         response.success = True
@@ -265,6 +337,7 @@ class SimNode(Node):
 
     # -- output -----------------------------------------------------------------------------
     def _publish_state(self):
+        self.published_states += 1
         sim = self.sim
         stamp = self._stamp_ns()
         positions, velocities, efforts = sim.joint_readout()
@@ -279,6 +352,17 @@ class SimNode(Node):
                                                                  self.frame_id))
         if not self.lock_step:
             self._publish_clock()
+
+    def _publish_applied_forces(self):
+        """The force held from now on, stamped: the record that makes a bag's power exact."""
+        self.applied_pub.publish(conversions.joint_state_msg(
+            self._stamp_ns(), self.link_names, (), (), self.sim.forces))
+
+    def drain(self, timeout_s=5.0):
+        """Wait until subscribers have acknowledged what was published (before exiting)."""
+        timeout = Duration(seconds=timeout_s)
+        for publisher in (self.joint_pub, self.pose_pub, self.twist_pub, self.applied_pub):
+            publisher.wait_for_all_acked(timeout)
 
     def _publish_clock(self):
         if self.clock_pub is not None:

@@ -164,7 +164,7 @@ def simulate(params, gait, t_end, method='RK45', rtol=1e-3, atol=1e-6, step=0.01
         Spacing of the returned samples; for ``rk4`` a multiple of ``step``.
     hold_interval : float, optional
         Sample the forces every ``hold_interval`` and hold them (zero-order hold), as a
-        simulator fed by messages at that period does.  For ``rk4`` it must equal ``step``.
+        simulator fed by messages at that period does.  For ``rk4`` a multiple of ``step``.
         ``None``: the forces follow the gait continuously.
     state0 : array_like, optional
         Start from this state instead of the paper's initial state.
@@ -211,7 +211,8 @@ def simulate(params, gait, t_end, method='RK45', rtol=1e-3, atol=1e-6, step=0.01
         states = _integrate_adaptive(params, forces_at, state0, time, rtol, atol, progress)
     elif method == 'rk4':
         settings.update(step=step)
-        states = _integrate_fixed(params, gait, state0, time, step, hold_interval, progress)
+        states = _integrate_fixed(params, gait, forces_at, state0, time, step, hold_interval,
+                                  progress)
     else:
         raise ValueError(f"unknown method {method!r}; choose 'RK45' or 'rk4'")
     q, qd = split_state(states, params)
@@ -238,14 +239,16 @@ def _integrate_adaptive(params, forces_at, state0, time, rtol, atol, progress):
     return states
 
 
-def _integrate_fixed(params, gait, state0, time, step, hold_interval, progress):
+def _integrate_fixed(params, gait, forces_at, state0, time, step, hold_interval, progress):
     stepper = RK4Stepper(params, step)
     steps_per_sample = (time[1] - time[0]) / step if len(time) > 1 else 1.0
     if abs(steps_per_sample - round(steps_per_sample)) > 1e-9:
         raise ValueError(f'output_interval must be a multiple of step {step}')
     steps_per_sample = int(round(steps_per_sample))
-    if hold_interval is not None and abs(hold_interval - step) > 1e-12 * step:
-        raise ValueError('for rk4, hold_interval must equal step')
+    if hold_interval is not None:
+        steps_per_hold = hold_interval / step
+        if abs(steps_per_hold - round(steps_per_hold)) > 1e-9 or round(steps_per_hold) < 1:
+            raise ValueError(f'for rk4, hold_interval must be a multiple of step {step}')
     report = _ProgressReporter(progress, time[-1])
     n_links = params.n_links
     states = np.empty((len(time), state0.size))
@@ -256,7 +259,7 @@ def _integrate_fixed(params, gait, state0, time, step, hold_interval, progress):
         for _ in range(steps_per_sample):
             t = step_index * step
             if hold_interval is not None:
-                state = stepper.step(state, gait.forces(t, n_links))
+                state = stepper.step(state, forces_at(t))
             else:
                 state = _rk4_continuous(stepper, state, t, gait, n_links)
             step_index += 1

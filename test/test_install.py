@@ -44,4 +44,4 @@ def test_colcon_install_tree_runs(tmp_path):
                           '-p', 'duration:=0.5', '-p', 'real_time_factor:=0.0'],
                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
     assert run.returncode == 0, run.stdout + run.stderr
-    assert 'reached duration 0.5 s' in run.stderr
+    assert 'reached duration 0.5 s after publishing 51 states' in run.stderr

@@ -1,0 +1,122 @@
+"""bag_recorder: writes topics to a rosbag2 bag (MCAP or sqlite3) with rosbags.
+
+Where ``ros2 bag record`` exists, it does the same job; this node is for installations
+without rosbag2.  Messages are taken serialized (``raw=True``), as rosbag2 does, and written
+unchanged with their definitions and type hashes.  The log time of each message is its
+receive time on this node's clock: ROS time, so simulated time with ``use_sim_time:=true``
+(as ``ros2 bag record --use-sim-time``).  Stamped messages keep their header stamps, which
+the offline analysis uses.
+"""
+
+import importlib
+import sys
+from pathlib import Path
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2.errors import WriterError
+from rosbags.typesys import Stores, get_typestore
+
+from multileg_ros import node_parameters
+from multileg_ros.bags import LABEL_KEY
+from multileg_ros.node_main import run_node, STEADY_CLOCK
+from multileg_ros.node_parameters import ParameterSpec
+
+NODE_NAME = 'bag_recorder'
+STORAGE = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
+DEPTH = 10000
+
+PARAMETERS = [
+    ParameterSpec('output', 'directory of the new bag; refused if it exists', read_only=True),
+    ParameterSpec('topics', 'topics to record', read_only=True),
+    ParameterSpec('storage', 'storage plugin', choices=tuple(STORAGE), read_only=True),
+    ParameterSpec('label', 'label stored in the bag metadata (e.g. the gait)', read_only=True),
+]
+
+
+def _matching_qos(publishers):
+    """The strictest QoS every publisher offers, as rosbag2 adapts its readers."""
+    offered = [info.qos_profile for info in publishers]
+    reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered)
+    transient = all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
+    return QoSProfile(
+        depth=DEPTH,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if transient else DurabilityPolicy.VOLATILE)
+
+
+def message_class(type_name):
+    """The Python class of ``pkg/msg/Name``."""
+    package, _, name = type_name.split('/')
+    return getattr(importlib.import_module(f'{package}.msg'), name)
+
+
+class BagRecorder(Node):
+    """Subscribes to the topics as they appear and writes every message to the bag."""
+
+    NODE_NAME = NODE_NAME
+
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, **kwargs)
+        values = node_parameters.declare(self, NODE_NAME, PARAMETERS)
+        if not values['output']:
+            raise ValueError('output must name the bag directory to create')
+        self.path = Path(values['output'])
+        if self.path.exists():
+            raise ValueError(f'output {self.path} exists already; refusing to overwrite it')
+        if not self.path.parent.is_dir():
+            raise ValueError(f'output {self.path}: no directory {self.path.parent}')
+        self.typestore = get_typestore(Stores.ROS2_KILTED)
+        self.writer = Writer(self.path, version=9, storage_plugin=STORAGE[values['storage']])
+        try:
+            self.writer.open()
+        except (WriterError, OSError) as error:
+            raise ValueError(f'cannot create bag {self.path}: {error}') from None
+        if values['label']:
+            self.writer.set_custom_data(LABEL_KEY, values['label'])
+        self.counts = {}
+        self.connections = {}
+        self.waiting = [self.resolve_topic_name(topic) for topic in values['topics']]
+        self.discovery_timer = self.create_timer(0.1, self._discover, clock=STEADY_CLOCK)
+        self.get_logger().info(f'recording {", ".join(self.waiting)} to {self.path}')
+
+    def _discover(self):
+        if not self.waiting:
+            self.discovery_timer.cancel()
+            return
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.waiting and types:
+                publishers = self.get_publishers_info_by_topic(topic)
+                if publishers:
+                    self._subscribe(topic, types[0], _matching_qos(publishers))
+
+    def _subscribe(self, topic, type_name, qos):
+        connection = self.writer.add_connection(topic, type_name, typestore=self.typestore)
+        self.connections[topic] = connection
+        self.counts[topic] = 0
+
+        def write(raw, topic=topic, connection=connection):
+            self.writer.write(connection, self.get_clock().now().nanoseconds, raw)
+            self.counts[topic] += 1
+
+        self.create_subscription(message_class(type_name), topic, write, qos, raw=True)
+        self.waiting.remove(topic)
+
+    def destroy_node(self):
+        """Close the bag (metadata written) before the node goes."""
+        if getattr(self, 'writer', None) is not None:
+            self.writer.close()
+            self.writer = None
+            summary = ', '.join(f'{topic}: {n}' for topic, n in self.counts.items())
+            # The context may be shut down already (Ctrl-C): no rosout, plain stderr.
+            print(f'[bag_recorder] closed {self.path} ({summary})', file=sys.stderr, flush=True)
+        return super().destroy_node()
+
+
+def main(args=None):
+    return run_node(BagRecorder, args)
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,191 @@
+"""Reading recorded runs back from rosbag2 bags with rosbags (no rclpy needed).
+
+The body's full state is rebuilt at every stamp where ``joint_states``, ``head_pose`` and
+``head_twist`` were published together: the head point and head yaw from the pose, the other
+links' yaws from the joint angles, and likewise for the velocities.  ``applied_forces``
+(stamped: the force held from its stamp on) gives the forcing power exactly.
+"""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from multileg_ros import analysis, model
+from multileg_ros.model import ChainParameters
+
+__all__ = ['BagError', 'RecordedRun', 'read_run', 'TOPIC_TYPES', 'LABEL_KEY']
+
+LABEL_KEY = 'multileg_ros.label'
+TOPIC_TYPES = {
+    'joint_states': 'sensor_msgs/msg/JointState',
+    'head_pose': 'geometry_msgs/msg/PoseStamped',
+    'head_twist': 'geometry_msgs/msg/TwistStamped',
+    'applied_forces': 'sensor_msgs/msg/JointState',
+    'link_forces': 'std_msgs/msg/Float64MultiArray',
+    'clock': 'rosgraph_msgs/msg/Clock',
+}
+REQUIRED_TOPICS = ('joint_states', 'head_pose', 'head_twist')
+
+
+class BagError(Exception):
+    """A bag that cannot be analysed; the message says why in one line."""
+
+
+@dataclass
+class RecordedRun:
+    """A run rebuilt from a bag.
+
+    Attributes
+    ----------
+    label : str
+        The label stored by the recorder (the gait), else the bag's directory name.
+    time : ndarray, shape (T,)
+        Header stamps [s].
+    q, qd : ndarray, shape (T, N+2)
+    forces : ndarray, shape (T, N) or None
+        Force held at each stamp, when the bag has ``applied_forces``.
+    """
+
+    label: str
+    path: Path
+    time: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    forces: np.ndarray
+
+    @property
+    def joint_angles(self):
+        return model.joint_angles(self.q)
+
+    @property
+    def head_speed(self):
+        return model.head_speed(self.qd)
+
+    def forcing_power(self, params):
+        if self.forces is None:
+            return np.full(self.time.shape, np.nan)
+        return model.power_balance(self.q, self.qd, self.forces, params)['forcing']
+
+    def metrics(self, params=None, threshold=analysis.DEFAULT_ONSET_THRESHOLD):
+        """The same metrics as an offline run (:func:`multileg_ros.analysis.run_metrics`)."""
+        params = params or ChainParameters(n_links=self.q.shape[1] - 2)
+        return analysis.run_metrics(self.time, self.joint_angles, self.head_speed,
+                                    self.forcing_power(params), threshold)
+
+
+def _typestore():
+    from rosbags.typesys import Stores, get_typestore
+    return get_typestore(Stores.ROS2_KILTED)
+
+
+def _stamp_ns(header):
+    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
+
+
+def _label(path):
+    metadata = path / 'metadata.yaml'
+    try:
+        info = yaml.safe_load(metadata.read_text())['rosbag2_bagfile_information']
+        label = (info.get('custom_data') or {}).get(LABEL_KEY)
+    except (OSError, KeyError, TypeError, yaml.YAMLError):
+        label = None
+    return label or path.name
+
+
+def read_run(path):
+    """Rebuild the run recorded in the bag at ``path``.
+
+    Raises
+    ------
+    BagError
+        When the bag is missing, unreadable or truncated, has a topic of the wrong type, or
+        lacks the topics the state needs.
+    """
+    from rosbags.rosbag2 import Reader
+    path = Path(path)
+    if not path.exists():
+        raise BagError(f'{path}: no such bag')
+    if not (path / 'metadata.yaml').is_file():
+        raise BagError(f'{path}: not a rosbag2 bag (no metadata.yaml)')
+    typestore = _typestore()
+    series = {topic: [] for topic in TOPIC_TYPES}
+    try:
+        with Reader(path) as reader:
+            connections = {}
+            for connection in reader.connections:
+                topic = connection.topic.lstrip('/')
+                if topic not in TOPIC_TYPES:
+                    continue
+                if connection.msgtype != TOPIC_TYPES[topic]:
+                    raise BagError(f'{path}: topic {connection.topic} is {connection.msgtype}, '
+                                   f'expected {TOPIC_TYPES[topic]}')
+                connections[connection.id] = topic
+            missing = [t for t in REQUIRED_TOPICS if t not in connections.values()]
+            if missing:
+                raise BagError(f'{path}: no {", ".join(missing)} recorded')
+            wanted = [c for c in reader.connections if c.id in connections]
+            for connection, _, raw in reader.messages(connections=wanted):
+                topic = connections[connection.id]
+                if topic in ('link_forces', 'clock'):
+                    continue
+                series[topic].append(typestore.deserialize_cdr(raw, connection.msgtype))
+    except BagError:
+        raise
+    except Exception as error:  # rosbags raises many kinds on damaged files
+        detail = str(error).splitlines()[0] if str(error) else type(error).__name__
+        raise BagError(f'{path}: unreadable or truncated bag ({detail})') from None
+    return _rebuild(path, series)
+
+
+def _rebuild(path, series):
+    by_stamp = {}
+    for topic in REQUIRED_TOPICS:
+        for msg in series[topic]:
+            by_stamp.setdefault(_stamp_ns(msg.header), {})[topic] = msg
+    stamps = sorted(s for s, msgs in by_stamp.items() if len(msgs) == len(REQUIRED_TOPICS))
+    if not stamps:
+        raise BagError(f'{path}: no stamp at which joint_states, head_pose and head_twist '
+                       'were all recorded')
+    rows = [by_stamp[s] for s in stamps]
+    n_joints = len(rows[0]['joint_states'].position)
+    if n_joints < 1 or any(len(r['joint_states'].position) != n_joints for r in rows):
+        raise BagError(f'{path}: joint_states messages disagree on the number of joints')
+    n_links = n_joints + 1
+    phi = np.array([r['joint_states'].position for r in rows])
+    phi_dot = np.array([r['joint_states'].velocity for r in rows])
+    if phi_dot.shape != phi.shape:
+        raise BagError(f'{path}: joint_states without velocities')
+    q = np.empty((len(rows), n_links + 2))
+    qd = np.empty_like(q)
+    for k, r in enumerate(rows):
+        pose, twist = r['head_pose'].pose, r['head_twist'].twist
+        q[k, :2] = pose.position.x, pose.position.y
+        q[k, 2] = 2.0 * np.arctan2(pose.orientation.z, pose.orientation.w)
+        qd[k, :3] = twist.linear.x, twist.linear.y, twist.angular.z
+    q[:, 3:] = q[:, 2:3] - np.cumsum(phi, axis=1)
+    qd[:, 3:] = qd[:, 2:3] - np.cumsum(phi_dot, axis=1)
+    stamps = np.array(stamps, dtype=np.int64)
+    applied = series['applied_forces']
+    # The simulator stamps its first applied_forces at the start of the run: time zero, also
+    # when the stamps are wall-clock times.
+    origin = min((_stamp_ns(m.header) for m in applied), default=int(stamps[0]))
+    return RecordedRun(_label(path), path, (stamps - origin) * 1e-9, q, qd,
+                       _held_forces(applied, stamps, n_links))
+
+
+def _held_forces(messages, stamps_ns, n_links):
+    """The force held at each stamp: the last ``applied_forces`` at or before it."""
+    if not messages:
+        return None
+    applied = sorted(((_stamp_ns(m.header), i, m.effort) for i, m in enumerate(messages)),
+                     key=lambda item: (item[0], item[1]))
+    applied_stamps = np.array([a[0] for a in applied])
+    values = np.array([np.asarray(a[2], dtype=float) for a in applied])
+    if values.shape[1:] != (n_links,):
+        return None
+    index = np.searchsorted(applied_stamps, stamps_ns, side='right') - 1
+    forces = values[np.clip(index, 0, None)]
+    forces[index < 0] = np.nan
+    return forces

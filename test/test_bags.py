@@ -1,0 +1,242 @@
+"""Recording with bag_recorder and analysing the bags offline."""
+
+import json
+import re
+import shutil
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import PoseStamped, TwistStamped
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from multileg_ros import analysis, conversions
+from multileg_ros.bags import read_run
+from multileg_ros.gaits import make_gait
+from multileg_ros.model import ChainParameters
+from multileg_ros.simulation import simulate
+from ros_helpers import BIN, domain_id, participant, start_console_script, stop  # noqa: F401
+
+TYPESTORE = get_typestore(Stores.ROS2_KILTED)
+
+
+def read_bag(path):
+    """{topic: [(log time, message)]} with rosbags."""
+    messages = {}
+    with Reader(path) as reader:
+        for connection, timestamp, raw in reader.messages():
+            msg = TYPESTORE.deserialize_cdr(raw, connection.msgtype)
+            messages.setdefault(connection.topic, []).append((timestamp, msg))
+    return messages
+
+
+def start_recorder(output, domain_id, **parameters):
+    return start_console_script('bag_recorder', {'output': str(output), **parameters},
+                                domain_id)
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_round_trip_of_every_recorded_type(tmp_path, participant, domain_id, storage):
+    bag = tmp_path / 'bag'
+    recorder = start_recorder(bag, domain_id, storage=storage, label='roundtrip')
+    node = participant.node
+    publishers = {
+        'joint_states': node.create_publisher(JointState, 'joint_states', 10),
+        'head_pose': node.create_publisher(PoseStamped, 'head_pose', 10),
+        'head_twist': node.create_publisher(TwistStamped, 'head_twist', 10),
+        'applied_forces': node.create_publisher(JointState, 'applied_forces', 10),
+        'link_forces': node.create_publisher(Float64MultiArray, 'link_forces', 10),
+        '/clock': node.create_publisher(Clock, '/clock', 10),
+    }
+    try:
+        participant.spin_until(lambda: all(p.get_subscription_count() > 0
+                                           for p in publishers.values()), 20.0,
+                               'the recorder subscribing to every topic')
+        for k in range(3):
+            stamp = 1_000_000_000 * k + 250
+            publishers['joint_states'].publish(conversions.joint_state_msg(
+                stamp, ['joint1', 'joint2'], [0.1 * k, -0.2], [1.5, 2.5 * k], [3.0, -4.0]))
+            publishers['head_pose'].publish(conversions.head_pose_msg(stamp, k, -1.0, 0.3))
+            publishers['head_twist'].publish(conversions.head_twist_msg(stamp, 2.2, 0.1, -0.4))
+            publishers['applied_forces'].publish(conversions.joint_state_msg(
+                stamp, ['link1', 'link2', 'link3'], [], [], [1.1, 2.2, 3.3 + k]))
+            publishers['link_forces'].publish(conversions.forces_msg([0.5, 1.5, 2.5 + k]))
+            publishers['/clock'].publish(conversions.clock_msg(stamp))
+            participant.spin_for(0.2)
+        participant.spin_for(0.5)
+    finally:
+        status, log = stop(recorder)
+    assert status == 0, log
+    recorded = read_bag(bag)
+    assert sorted(recorded) == sorted(['/joint_states', '/head_pose', '/head_twist',
+                                       '/applied_forces', '/link_forces', '/clock'])
+    for k in range(3):
+        stamp = 1_000_000_000 * k + 250
+        joints = recorded['/joint_states'][k][1]
+        assert (joints.header.stamp.sec, joints.header.stamp.nanosec) == (k, 250)
+        assert list(joints.name) == ['joint1', 'joint2']
+        np.testing.assert_array_equal(joints.position, [0.1 * k, -0.2])
+        np.testing.assert_array_equal(joints.velocity, [1.5, 2.5 * k])
+        np.testing.assert_array_equal(joints.effort, [3.0, -4.0])
+        pose = recorded['/head_pose'][k][1]
+        assert (pose.pose.position.x, pose.pose.position.y) == (k, -1.0)
+        assert pose.header.frame_id == 'odom'
+        assert conversions.yaw_of(pose.pose.orientation) == pytest.approx(0.3, abs=1e-15)
+        twist = recorded['/head_twist'][k][1].twist
+        assert (twist.linear.x, twist.linear.y, twist.angular.z) == (2.2, 0.1, -0.4)
+        np.testing.assert_array_equal(recorded['/applied_forces'][k][1].effort,
+                                      [1.1, 2.2, 3.3 + k])
+        np.testing.assert_array_equal(recorded['/link_forces'][k][1].data, [0.5, 1.5, 2.5 + k])
+    # /clock is recorded best-effort (clock sources usually are): what arrived is exact.
+    clocks = [m.clock.sec * 10 ** 9 + m.clock.nanosec for _, m in recorded['/clock']]
+    assert clocks and set(clocks) <= {10 ** 9 * k + 250 for k in range(3)}
+    assert clocks == sorted(clocks)
+    metadata = (bag / 'metadata.yaml').read_text()
+    assert 'version: 9' in metadata and 'roundtrip' in metadata
+    assert metadata.count('RIHS01_') >= 5
+
+
+def run_lock_step_recording(tmp_path, domain_id, gait, duration, perturbation,
+                            steps_per_command=5):
+    bag = tmp_path / gait
+    recorder = start_recorder(bag, domain_id, label=gait, use_sim_time=True)
+    sim = start_console_script('sim_node', {
+        'lock_step': True, 'duration': duration, 'steps_per_command': steps_per_command,
+        'publish_rate': 100.0 / steps_per_command, 'wait_for_subscribers': 1,
+        'perturbation': perturbation}, domain_id)
+    gait_node = start_console_script('gait_node', {'gait': gait, 'lock_step': True},
+                                     domain_id)
+    try:
+        sim_output, _ = sim.communicate(timeout=300)
+    except BaseException:
+        stop(sim)
+        raise
+    finally:
+        gait_status, gait_log = stop(gait_node)
+        recorder_status, recorder_log = stop(recorder)
+    assert (sim.returncode, gait_status, recorder_status) == (0, 0, 0), (
+        sim_output + gait_log + recorder_log)
+    return bag, sim_output
+
+
+def test_bag_metrics_equal_offline_simulation(tmp_path, domain_id):
+    bag, _ = run_lock_step_recording(tmp_path, domain_id, 'direct', 40.0, 1e-3)
+    out = tmp_path / 'metrics.json'
+    analyzed = subprocess.run([str(BIN / 'multileg'), 'analyze', str(bag), '--json', str(out)],
+                              capture_output=True, text=True)
+    assert analyzed.returncode == 0, analyzed.stderr
+    from_bag = json.loads(out.read_text())['direct']
+    offline = simulate(ChainParameters(), make_gait('direct'), 40.0, method='rk4', step=0.01,
+                       hold_interval=0.05, output_interval=0.05, perturbation=1e-3, seed=0)
+    expected = analysis.result_metrics(offline)
+    assert from_bag['onset_time'] is not None and from_bag['growth_rate'] is not None
+    assert from_bag['onset_time'] == pytest.approx(expected['onset_time'], abs=1e-6)
+    for key in ('late_head_speed', 'growth_rate', 'mean_power'):
+        assert from_bag[key] == pytest.approx(expected[key], abs=1e-6), key
+    for joint, value in expected['late_amplitude'].items():
+        assert from_bag['late_amplitude'][joint] == pytest.approx(value, abs=1e-6)
+    run = read_run(bag)
+    assert len(run.time) == len(offline.time)
+    np.testing.assert_allclose(run.q, offline.q, rtol=0, atol=1e-9)
+
+
+def test_nothing_lost_at_1khz(tmp_path, domain_id):
+    bag = tmp_path / 'fast'
+    recorder = start_recorder(bag, domain_id)
+    sim = start_console_script('sim_node', {
+        'integration_step': 0.001, 'publish_rate': 1000.0, 'duration': 10.0,
+        'wait_for_subscribers': 1}, domain_id)
+    try:
+        sim_output, _ = sim.communicate(timeout=120)
+    except BaseException:
+        stop(sim)
+        raise
+    finally:
+        recorder_status, recorder_log = stop(recorder)
+    assert sim.returncode == 0 and recorder_status == 0, sim_output + recorder_log
+    published = int(re.search(r'after publishing (\d+) states', sim_output).group(1))
+    assert published == 10001
+    recorded = read_bag(bag)
+    assert len(recorded['/joint_states']) == published
+    stamps = [conversions.time_ns_of(m.header.stamp) for _, m in recorded['/joint_states']]
+    assert len(set(stamps)) == published
+
+
+@pytest.mark.parametrize('signal_number', [2, 15])
+def test_interrupted_recorder_leaves_a_whole_bag(tmp_path, domain_id, signal_number):
+    bag = tmp_path / 'interrupted'
+    recorder = start_recorder(bag, domain_id)
+    sim = start_console_script('sim_node', {'publish_rate': 100.0}, domain_id)
+    try:
+        time.sleep(4.0)
+        recorder.send_signal(signal_number)
+        output, _ = recorder.communicate(timeout=20)
+    finally:
+        stop(sim)
+    assert recorder.returncode == 0, output
+    recorded = read_bag(bag)
+    joints = recorded['/joint_states']
+    assert len(joints) > 50
+    assert all(len(m.position) == 9 and len(m.name) == 9 for _, m in joints)
+
+
+def test_recorder_refuses_to_overwrite(tmp_path, domain_id):
+    bag = tmp_path / 'taken'
+    bag.mkdir()
+    (bag / 'keep.txt').write_text('precious')
+    recorder = start_recorder(bag, domain_id)
+    output, _ = recorder.communicate(timeout=30)
+    assert recorder.returncode == 2
+    assert 'exists already; refusing to overwrite it' in output
+    assert (bag / 'keep.txt').read_text() == 'precious'
+
+
+def make_bag(path, topics):
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        for topic, msgtype, messages in topics:
+            connection = writer.add_connection(topic, msgtype, typestore=TYPESTORE)
+            for k, msg in enumerate(messages):
+                writer.write(connection, k, TYPESTORE.serialize_cdr(msg, msgtype))
+
+
+def test_bad_bags_give_one_readable_line(tmp_path, domain_id):
+    String = TYPESTORE.types['std_msgs/msg/String']
+    Float64MultiArray_ = TYPESTORE.types['std_msgs/msg/Float64MultiArray']
+    layout = TYPESTORE.types['std_msgs/msg/MultiArrayLayout'](dim=[], data_offset=0)
+    wrong_type = tmp_path / 'wrong_type'
+    make_bag(wrong_type, [('/joint_states', 'std_msgs/msg/String', [String(data='x')])])
+    no_state = tmp_path / 'no_state'
+    make_bag(no_state, [('/link_forces', 'std_msgs/msg/Float64MultiArray',
+                         [Float64MultiArray_(layout=layout, data=np.array([1.0]))])])
+    good, _ = run_lock_step_recording(tmp_path, domain_id, 'constant', 2.0, 0.0)
+    truncated = tmp_path / 'truncated'
+    shutil.copytree(good, truncated)
+    for mcap in truncated.glob('*.mcap'):
+        data = mcap.read_bytes()
+        mcap.write_bytes(data[:len(data) // 2])
+    not_a_bag = tmp_path / 'not_a_bag'
+    not_a_bag.mkdir()
+    cases = {
+        str(tmp_path / 'missing'): 'no such bag',
+        str(not_a_bag): 'not a rosbag2 bag',
+        str(wrong_type): 'topic /joint_states is std_msgs/msg/String, expected '
+                         'sensor_msgs/msg/JointState',
+        str(no_state): 'no joint_states, head_pose, head_twist recorded',
+        str(truncated): 'unreadable or truncated bag',
+    }
+    for path, message in cases.items():
+        for command in (['analyze', path], ['plot', path, '--out', str(tmp_path / 'figs')]):
+            result = subprocess.run([str(BIN / 'multileg')] + command, capture_output=True,
+                                    text=True)
+            assert result.returncode == 2, (command, result.stderr)
+            lines = result.stderr.strip().splitlines()
+            assert len(lines) == 1 and message in lines[0], (command, result.stderr)
+    ok = subprocess.run([str(BIN / 'multileg'), 'analyze', str(good)], capture_output=True,
+                        text=True)
+    assert ok.returncode == 0 and 'constant' in ok.stdout

@@ -1,0 +1,96 @@
+"""The multileg command line as a user types it; the paper's claims on its output."""
+
+import json
+import subprocess
+
+import numpy as np
+import pytest
+
+from ros_helpers import BIN, fresh_domain_id
+
+
+def multileg(*args, timeout=600):
+    return subprocess.run([str(BIN / 'multileg'), *map(str, args)], capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def largest(metrics):
+    return max(metrics['late_amplitude'].values())
+
+
+def onset_key(metrics):
+    return np.inf if metrics['onset_time'] is None else metrics['onset_time']
+
+
+def assert_paper_claims(metrics):
+    constant, direct, retrograde = metrics['constant'], metrics['direct'], metrics['retrograde']
+    assert constant['onset_time'] is not None, 'constant force: the body oscillates'
+    assert onset_key(direct) < onset_key(constant) < onset_key(retrograde)
+    assert 1.5 <= largest(direct) / largest(constant) <= 3.0
+    assert largest(retrograde) < largest(direct)
+    assert (retrograde['late_head_speed'] > constant['late_head_speed']
+            > direct['late_head_speed'])
+
+
+@pytest.mark.parametrize('extra', [[], ['--perturbation', '1e-6']])
+def test_reproduce_holds_the_papers_claims(tmp_path, extra):
+    result = multileg('reproduce', '--out', tmp_path, *extra)
+    assert result.returncode == 0, result.stderr
+    for name in ('fig2.png', 'fig3.png', 'metrics.json'):
+        assert (tmp_path / name).stat().st_size > 1000 or name == 'metrics.json'
+    metrics = json.loads((tmp_path / 'metrics.json').read_text())
+    assert set(metrics) == {'constant', 'direct', 'retrograde'}
+    for gait in metrics.values():
+        assert set(gait) == {'onset_time', 'late_amplitude', 'late_head_speed', 'growth_rate',
+                             'mean_power'}
+        assert set(gait['late_amplitude']) == {'phi1', 'phi5', 'phi9'}
+    assert_paper_claims(metrics)
+    if extra:
+        assert all(m['onset_time'] is not None and m['onset_time'] < 600
+                   for m in metrics.values())
+    assert 'FAILS' not in result.stdout and 'progress' not in result.stdout
+    assert 'done in' in result.stderr
+
+
+def test_simulate_writes_its_outputs(tmp_path):
+    result = multileg('simulate', '--gait', 'retrograde', '--t-end', '20', '--out', tmp_path,
+                      '--n-links', '5', '--format', 'svg')
+    assert result.returncode == 0, result.stderr
+    data = np.load(tmp_path / 'trajectory.npz')
+    assert data['q'].shape == (401, 7) and data['forces'].shape == (401, 5)
+    assert (tmp_path / 'fig2.svg').exists()
+    metrics = json.loads((tmp_path / 'metrics.json').read_text())
+    assert set(metrics['retrograde']['late_amplitude']) == {'phi1', 'phi2', 'phi4'}
+
+
+@pytest.mark.parametrize('args, message', [
+    (['reproduce', '--out', '{tmp}', '--rtol', '-1'], 'argument --rtol: must be positive'),
+    (['reproduce', '--out', '{tmp}', '--n-links', '1'], 'n_links must be at least 2'),
+    (['reproduce', '--out', '{tmp}', '--mass', 'nan'], 'mass must be finite'),
+    (['simulate', '--gait', 'gallop', '--out', '{tmp}'], "invalid choice: 'gallop'"),
+    (['reproduce'], 'the following arguments are required: --out'),
+    (['reproduce', '--out', '{file}'], 'exists and is not a directory'),
+    (['frobnicate'], "invalid choice: 'frobnicate'"),
+])
+def test_bad_arguments_give_one_line(tmp_path, args, message):
+    (tmp_path / 'file').write_text('x')
+    args = [a.format(tmp=tmp_path / 'out', file=tmp_path / 'file') for a in args]
+    result = multileg(*args)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], result.stderr
+    assert lines[0].startswith('multileg: error: ')
+
+
+def test_demo_records_bags_and_holds_the_claims(tmp_path):
+    base = min(fresh_domain_id(), 97)
+    result = multileg('demo', '--out', tmp_path, '--t-end', '300', '--perturbation', '1e-6',
+                      '--domain-id', base, timeout=1200)
+    assert result.returncode == 0, result.stderr
+    for gait in ('constant', 'direct', 'retrograde'):
+        assert (tmp_path / gait / 'metadata.yaml').is_file()
+    metrics = json.loads((tmp_path / 'metrics.json').read_text())
+    assert_paper_claims(metrics)
+    assert (tmp_path / 'fig2.png').is_file() and (tmp_path / 'fig3.png').is_file()
+    again = multileg('demo', '--out', tmp_path, '--t-end', '1')
+    assert again.returncode == 2 and 'exist already' in again.stderr
