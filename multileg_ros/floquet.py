@@ -1,0 +1,245 @@
+"""Stability of the straight walk: Floquet multipliers and exponents.
+
+A straight body driven along its axis stays straight, and its speed obeys the linear
+equation ``N m v' = sum_i f_i(t) - N c_x v``, whose periodic solution is known in closed
+form.  The body oscillation of the paper grows out of the instability of this periodic
+walk; its leading Floquet exponent is the growth rate, independent of how the instability
+was seeded.
+
+The monodromy matrix (the flow map's Jacobian over one forcing period) is taken by central
+differences of the full nonlinear flow, all perturbed bodies integrated as one batch with
+fixed-step RK4.  The plane's symmetries (translation in x and y, rotation) span an invariant
+subspace with multipliers 1; the exponents reported are those of the complement.
+"""
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from multileg_ros.simulation import RK4Stepper
+
+__all__ = ['FloquetResult', 'periodic_straight_walk', 'floquet_analysis', 'monodromy',
+           'symmetry_generators', 'steady_walk_jacobian']
+
+DEFAULT_STEPS_PER_PERIOD = 600
+DIFFERENCE_STEP = 1e-6
+
+
+@dataclass
+class FloquetResult:
+    """Floquet analysis of one gait's straight walk.
+
+    Attributes
+    ----------
+    multipliers : ndarray, complex
+        Multipliers of the shape dynamics (the symmetry directions removed), largest first.
+    exponents : ndarray
+        ``log|mu| / period`` [1/time], same order.
+    leading_exponent : float
+    leading_frequency : float
+        ``|arg mu| / (2 pi period)`` of the leading multiplier [cycles/time], defined modulo
+        ``1/period``.
+    neutral_multipliers : ndarray
+        Multipliers of the symmetry subspace (all 1 up to the numerical error).
+    period : float
+    periodic_state : ndarray
+        State of the periodic straight walk at t = 0.
+    periodicity_error : float
+        Max |velocity change| over one period of the full model started on that state.
+    convergence : float or None
+        Change of the leading exponent when the RK4 step is halved.
+    """
+
+    multipliers: np.ndarray
+    exponents: np.ndarray
+    leading_exponent: float
+    leading_frequency: float
+    neutral_multipliers: np.ndarray
+    period: float
+    periodic_state: np.ndarray
+    periodicity_error: float
+    convergence: float = None
+
+    def as_dict(self):
+        return {
+            'leading_exponent': self.leading_exponent,
+            'leading_frequency': self.leading_frequency,
+            'exponents': self.exponents.tolist(),
+            'multipliers_abs': np.abs(self.multipliers).tolist(),
+            'multipliers_arg': np.angle(self.multipliers).tolist(),
+            'neutral_multipliers_abs': np.abs(self.neutral_multipliers).tolist(),
+            'period': self.period,
+            'periodicity_error': self.periodicity_error,
+            'convergence': self.convergence,
+        }
+
+
+def periodic_straight_walk(params, gait, heading=0.0):
+    """State at t = 0 of the periodic straight walk along ``heading``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (2 (N+2),)
+        Head at the origin, every link at yaw ``heading``, the head moving along it at the
+        periodic speed ``v(0)``, no rotation.
+    """
+    n = params.n_links
+    omega = 2.0 * math.pi / gait.period
+    link_index = np.arange(1, n + 1)
+    wave_sum = np.sum(np.exp(1j * link_index * gait.phase_lag))
+    # v' = (sum f - N c_x v) / (N m), with sum f = N b + a Im(S e^{i w t}).
+    drag = n * params.drag_along
+    inertia = n * params.mass
+    if drag == 0.0 and gait.offset != 0.0:
+        raise ValueError('no periodic walk without drag along the links (drag_along = 0)')
+    mean_speed = gait.offset / params.drag_along if drag else 0.0
+    oscillation = gait.amplitude * wave_sum / (drag + 1j * omega * inertia)
+    speed = mean_speed + float(np.imag(oscillation))
+    state = np.zeros(2 * (n + 2))
+    state[2:n + 2] = heading
+    state[n + 2] = speed * math.cos(heading)
+    state[n + 3] = speed * math.sin(heading)
+    return state
+
+
+def symmetry_generators(state, params):
+    """Directions of the planar symmetries at ``state``: x and y translation, rotation.
+
+    Returns
+    -------
+    numpy.ndarray, shape (2 (N+2), 3)
+    """
+    n_coordinates = params.n_links + 2
+    x_shift = np.zeros(2 * n_coordinates)
+    x_shift[0] = 1.0
+    y_shift = np.zeros(2 * n_coordinates)
+    y_shift[1] = 1.0
+    rotation = np.zeros(2 * n_coordinates)
+    q, qd = state[:n_coordinates], state[n_coordinates:]
+    rotation[0], rotation[1] = -q[1], q[0]
+    rotation[2:n_coordinates] = 1.0
+    rotation[n_coordinates], rotation[n_coordinates + 1] = -qd[1], qd[0]
+    return np.stack((x_shift, y_shift, rotation), axis=1)
+
+
+def _flow(params, gait, states, period, steps):
+    """Integrate a batch of states over ``[0, period]`` with ``steps`` RK4 steps."""
+    stepper = RK4Stepper(params, period / steps)
+    h = period / steps
+    n = params.n_links
+    for k in range(steps):
+        t = k * h
+        f_start, f_mid, f_end = gait.forces(np.array([t, t + 0.5 * h, t + h]), n)
+        states = _rk4_stage_forces(stepper, states, f_start, f_mid, f_end)
+    return states
+
+
+def _rk4_stage_forces(stepper, state, f_start, f_mid, f_end):
+    from multileg_ros import model
+    params, h = stepper.params, stepper.step_size
+    k1 = model.state_derivative(state, f_start, params)
+    k2 = model.state_derivative(state + 0.5 * h * k1, f_mid, params)
+    k3 = model.state_derivative(state + 0.5 * h * k2, f_mid, params)
+    k4 = model.state_derivative(state + h * k3, f_end, params)
+    return state + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+
+
+def monodromy(params, gait, state0, steps=DEFAULT_STEPS_PER_PERIOD, epsilon=DIFFERENCE_STEP):
+    """Jacobian of the one-period flow map at ``state0`` by central differences.
+
+    Returns
+    -------
+    matrix : ndarray, shape (2 (N+2), 2 (N+2))
+    end_state : ndarray
+        The unperturbed state after one period.
+    """
+    size = state0.size
+    perturbations = epsilon * np.eye(size)
+    batch = np.concatenate((state0[None, :], state0 + perturbations, state0 - perturbations))
+    end = _flow(params, gait, batch, gait.period, steps)
+    matrix = (end[1:size + 1] - end[size + 1:]).T / (2.0 * epsilon)
+    return matrix, end[0]
+
+
+def _split_symmetries(matrix, generators):
+    """Multipliers on the symmetry subspace and on its orthogonal complement."""
+    basis, _ = np.linalg.qr(np.concatenate((generators, np.eye(matrix.shape[0])), axis=1))
+    symmetric, complement = basis[:, :generators.shape[1]], basis[:, generators.shape[1]:]
+    neutral = np.linalg.eigvals(symmetric.T @ matrix @ symmetric)
+    shape = np.linalg.eigvals(complement.T @ matrix @ complement)
+    return neutral, shape[np.argsort(-np.abs(shape))]
+
+
+def _analyse(params, gait, steps):
+    state0 = periodic_straight_walk(params, gait)
+    matrix, end = monodromy(params, gait, state0, steps)
+    n_coordinates = params.n_links + 2
+    periodicity_error = float(np.max(np.abs(end[n_coordinates:] - state0[n_coordinates:])))
+    # After one period the walk has moved along x: the generators at the start and the end
+    # differ only in the rotation's x-y part, which the x and y shifts already span.
+    neutral, multipliers = _split_symmetries(matrix, symmetry_generators(state0, params))
+    exponents = np.log(np.abs(multipliers)) / gait.period
+    leading = multipliers[0]
+    return FloquetResult(multipliers, exponents, float(exponents[0]),
+                         float(abs(np.angle(leading)) / (2.0 * math.pi * gait.period)),
+                         neutral, gait.period, state0, periodicity_error)
+
+
+def floquet_analysis(params, gait, steps_per_period=DEFAULT_STEPS_PER_PERIOD,
+                     check_convergence=True, periodicity_tolerance=1e-8):
+    """Floquet multipliers and exponents of the straight walk under ``gait``.
+
+    Parameters
+    ----------
+    params : multileg_ros.model.ChainParameters
+    gait : multileg_ros.gaits.WaveGait
+    steps_per_period : int
+        RK4 steps over one forcing period.
+    check_convergence : bool
+        Repeat with half the step and report the change of the leading exponent.
+    periodicity_tolerance : float
+        Largest accepted velocity change over one period of the periodic walk.
+
+    Raises
+    ------
+    RuntimeError
+        When the closed-form periodic walk does not return to itself under the full model.
+    """
+    result = _analyse(params, gait, steps_per_period)
+    if result.periodicity_error > periodicity_tolerance:
+        raise RuntimeError(f'the straight walk is not periodic to {periodicity_tolerance:g} '
+                           f'(velocity error {result.periodicity_error:.3g})')
+    if check_convergence:
+        finer = _analyse(params, gait, 2 * steps_per_period)
+        result.convergence = abs(finer.leading_exponent - result.leading_exponent)
+    return result
+
+
+def steady_walk_jacobian(params, forces, epsilon=DIFFERENCE_STEP):
+    """Jacobian of the state derivative at the steady straight walk under constant ``forces``.
+
+    For a constant gait the walk is an equilibrium of the shape dynamics, and the Floquet
+    exponents are the real parts of this matrix's eigenvalues (symmetries removed).
+
+    Returns
+    -------
+    jacobian : ndarray, shape (2 (N+2), 2 (N+2))
+    state : ndarray
+        The steady walk (heading 0).
+    """
+    from multileg_ros import model
+    forces = np.broadcast_to(np.asarray(forces, dtype=float), (params.n_links,))
+    n_coordinates = params.n_links + 2
+    state = np.zeros(2 * n_coordinates)
+    state[n_coordinates] = np.mean(forces) / params.drag_along
+    size = state.size
+    perturbations = epsilon * np.eye(size)
+    batch = np.concatenate((state + perturbations, state - perturbations))
+    derivative = model.state_derivative(batch, forces, params)
+    return (derivative[:size] - derivative[size:]).T / (2.0 * epsilon), state
+
+
+def split_symmetries(matrix, state, params):
+    """Eigenvalues of ``matrix`` on the symmetry subspace and on its complement."""
+    return _split_symmetries(matrix, symmetry_generators(state, params))
