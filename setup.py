@@ -30,6 +30,7 @@ setup(
     install_requires=['setuptools', 'numpy', 'scipy', 'matplotlib', 'pyyaml', 'rosbags>=0.11'],
     extras_require={
         'ros': ROS_WHEELS,
+        'dask': ['dask[distributed]'],
         'test': ['pytest', 'colcon-core', 'colcon-ros', 'colcon-python-setup-py',
                  'ros-ament-package'],
     },

@@ -249,9 +249,9 @@ def build_parser():
     add_model_arguments(single)
     single.set_defaults(handler=cmd_simulate)
 
-    from multileg_ros import cli_bags, cli_ros
-    cli_ros.register(commands, (_positive_float, _non_negative_float))
-    cli_bags.register(commands, (_positive_float, _non_negative_float))
+    from multileg_ros import cli_bags, cli_ros, cli_studies
+    for module in (cli_ros, cli_bags, cli_studies):
+        module.register(commands, (_positive_float, _non_negative_float))
     return parser
 
 

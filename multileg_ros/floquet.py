@@ -17,10 +17,11 @@ import math
 
 import numpy as np
 
-from multileg_ros.simulation import RK4Stepper
+from multileg_ros.gaits import wave_fields, wave_forces
+from multileg_ros.simulation import rk4_step
 
 __all__ = ['FloquetResult', 'periodic_straight_walk', 'floquet_analysis', 'monodromy',
-           'symmetry_generators', 'steady_walk_jacobian']
+           'flow_batch', 'symmetry_generators', 'split_symmetries', 'steady_walk_jacobian']
 
 DEFAULT_STEPS_PER_PERIOD = 600
 DIFFERENCE_STEP = 1e-6
@@ -123,26 +124,20 @@ def symmetry_generators(state, params):
     return np.stack((x_shift, y_shift, rotation), axis=1)
 
 
-def _flow(params, gait, states, period, steps):
-    """Integrate a batch of states over ``[0, period]`` with ``steps`` RK4 steps."""
-    stepper = RK4Stepper(params, period / steps)
-    h = period / steps
+def flow_batch(params, gait_list, states, steps):
+    """Integrate body b of ``states`` over one period of ``gait_list[b]`` (``steps`` RK4 steps).
+
+    Each body gets its own step ``period_b / steps``; the forces follow each gait at the
+    RK4 stage times.
+    """
+    fields = wave_fields(gait_list)
+    h = fields[2] / steps
     n = params.n_links
     for k in range(steps):
         t = k * h
-        f_start, f_mid, f_end = gait.forces(np.array([t, t + 0.5 * h, t + h]), n)
-        states = _rk4_stage_forces(stepper, states, f_start, f_mid, f_end)
+        states = rk4_step(params, states, h[:, None], wave_forces(*fields, t, n),
+                          wave_forces(*fields, t + 0.5 * h, n), wave_forces(*fields, t + h, n))
     return states
-
-
-def _rk4_stage_forces(stepper, state, f_start, f_mid, f_end):
-    from multileg_ros import model
-    params, h = stepper.params, stepper.step_size
-    k1 = model.state_derivative(state, f_start, params)
-    k2 = model.state_derivative(state + 0.5 * h * k1, f_mid, params)
-    k3 = model.state_derivative(state + 0.5 * h * k2, f_mid, params)
-    k4 = model.state_derivative(state + h * k3, f_end, params)
-    return state + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
 
 
 def monodromy(params, gait, state0, steps=DEFAULT_STEPS_PER_PERIOD, epsilon=DIFFERENCE_STEP):
@@ -157,7 +152,7 @@ def monodromy(params, gait, state0, steps=DEFAULT_STEPS_PER_PERIOD, epsilon=DIFF
     size = state0.size
     perturbations = epsilon * np.eye(size)
     batch = np.concatenate((state0[None, :], state0 + perturbations, state0 - perturbations))
-    end = _flow(params, gait, batch, gait.period, steps)
+    end = flow_batch(params, [gait] * len(batch), batch, steps)
     matrix = (end[1:size + 1] - end[size + 1:]).T / (2.0 * epsilon)
     return matrix, end[0]
 

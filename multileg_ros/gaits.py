@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-__all__ = ['GAIT_NAMES', 'WaveGait', 'make_gait']
+__all__ = ['GAIT_NAMES', 'WaveGait', 'make_gait', 'wave_forces', 'wave_fields']
 
 GAIT_NAMES = ('constant', 'direct', 'retrograde')
 
@@ -18,6 +18,28 @@ PAPER_AMPLITUDE = 1.1
 PAPER_OFFSET = 1.1
 PAPER_PERIOD = 6.0
 PAPER_PHASE_LAG = 2.0 * math.pi / 10.0
+
+
+def wave_forces(amplitude, offset, period, phase_lag, time, n_links):
+    """``a sin(2 pi t / T + i lag) + b`` for links i = 1 ... n_links.
+
+    All of ``amplitude``, ``offset``, ``period``, ``phase_lag`` and ``time`` broadcast
+    together (shape ``S``); the result has shape ``S + (n_links,)``.
+    """
+    time = np.asarray(time, dtype=float)[..., None]
+    link_index = np.arange(1, n_links + 1)
+    phase = (2.0 * math.pi * time / np.asarray(period, dtype=float)[..., None]
+             + link_index * np.asarray(phase_lag, dtype=float)[..., None])
+    return (np.asarray(amplitude, dtype=float)[..., None] * np.sin(phase)
+            + np.asarray(offset, dtype=float)[..., None])
+
+
+def wave_fields(gaits):
+    """``(amplitude, offset, period, phase_lag)`` of a list of gaits, each an array ``(B,)``.
+
+    ``wave_forces(*wave_fields(gaits), time, n_links)`` gives all their forces at once.
+    """
+    return tuple(np.array([(g.amplitude, g.offset, g.period, g.phase_lag) for g in gaits]).T)
 
 
 @dataclass(frozen=True)
@@ -71,10 +93,8 @@ class WaveGait:
         -------
         numpy.ndarray, shape (..., n_links)
         """
-        time = np.asarray(time, dtype=float)
-        link_index = np.arange(1, n_links + 1)
-        phase = 2.0 * math.pi * time[..., None] / self.period + link_index * self.phase_lag
-        return self.amplitude * np.sin(phase) + self.offset
+        return wave_forces(self.amplitude, self.offset, self.period, self.phase_lag, time,
+                           n_links)
 
     def with_values(self, **changes):
         """A copy with some fields changed (validated again)."""

@@ -13,7 +13,7 @@ from scipy.integrate import solve_ivp
 
 from multileg_ros import model
 
-__all__ = ['initial_state', 'RK4Stepper', 'SimulationResult', 'simulate', 'split_state',
+__all__ = ['initial_state', 'rk4_step', 'RK4Stepper', 'simulate_batch', 'BatchResult', 'SimulationResult', 'simulate', 'split_state',
            'PAPER_INITIAL_ANGLE']
 
 PAPER_INITIAL_ANGLE = 0.01
@@ -57,6 +57,18 @@ def split_state(state, params):
     return state[..., :n_coordinates], state[..., n_coordinates:]
 
 
+def rk4_step(params, state, step, f_start, f_mid, f_end):
+    """One classical Runge-Kutta step with the forces at the start, middle and end.
+
+    ``step`` is a float, or an array ``(B, 1)`` giving each body of a batch its own step.
+    """
+    k1 = model.state_derivative(state, f_start, params)
+    k2 = model.state_derivative(state + 0.5 * step * k1, f_mid, params)
+    k3 = model.state_derivative(state + 0.5 * step * k2, f_mid, params)
+    k4 = model.state_derivative(state + step * k3, f_end, params)
+    return state + (step / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+
+
 class RK4Stepper:
     """Classical fourth-order Runge-Kutta with the leg forces held over each step.
 
@@ -81,13 +93,7 @@ class RK4Stepper:
 
     def step(self, state, forces):
         """Advance ``state`` by one step under constant ``forces``; returns the new state."""
-        params = self.params
-        h = self.step_size
-        k1 = model.state_derivative(state, forces, params)
-        k2 = model.state_derivative(state + 0.5 * h * k1, forces, params)
-        k3 = model.state_derivative(state + 0.5 * h * k2, forces, params)
-        k4 = model.state_derivative(state + h * k3, forces, params)
-        return state + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+        return rk4_step(self.params, state, self.step_size, forces, forces, forces)
 
 
 @dataclass
@@ -272,14 +278,9 @@ def _integrate_fixed(params, gait, forces_at, state0, time, step, hold_interval,
 
 def _rk4_continuous(stepper, state, t, gait, n_links):
     """One RK4 step with the forces evaluated at the stage times."""
-    params = stepper.params
     h = stepper.step_size
-    f_start, f_mid, f_end = gait.forces(np.array([t, t + 0.5 * h, t + h]), n_links)
-    k1 = model.state_derivative(state, f_start, params)
-    k2 = model.state_derivative(state + 0.5 * h * k1, f_mid, params)
-    k3 = model.state_derivative(state + 0.5 * h * k2, f_mid, params)
-    k4 = model.state_derivative(state + h * k3, f_end, params)
-    return state + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+    return rk4_step(stepper.params, state, h,
+                    *gait.forces(np.array([t, t + 0.5 * h, t + h]), n_links))
 
 
 class _ProgressReporter:
@@ -294,3 +295,96 @@ class _ProgressReporter:
         if self.progress is not None and (force or t >= self.next_report):
             self.next_report = t + self.interval
             self.progress(t)
+
+
+@dataclass
+class BatchResult:
+    """Sampled outputs of a batch of bodies integrated together.
+
+    Attributes
+    ----------
+    time : ndarray, shape (T,)
+    joint_angles : ndarray, shape (T, B, N-1)
+    head_speed : ndarray, shape (T, B)
+    forcing_power : ndarray, shape (T, B)
+    final_state : ndarray, shape (B, 2 (N+2))
+    """
+
+    time: np.ndarray
+    joint_angles: np.ndarray
+    head_speed: np.ndarray
+    forcing_power: np.ndarray
+    final_state: np.ndarray
+
+    def metrics(self, body, threshold=None):
+        """The metrics of body ``body`` (:func:`multileg_ros.analysis.run_metrics`)."""
+        from multileg_ros import analysis
+        threshold = analysis.DEFAULT_ONSET_THRESHOLD if threshold is None else threshold
+        return analysis.run_metrics(self.time, self.joint_angles[:, body],
+                                    self.head_speed[:, body], self.forcing_power[:, body],
+                                    threshold)
+
+
+def simulate_batch(params, gaits, t_end, step=0.01, output_interval=0.05, states0=None,
+                   initial_angle=PAPER_INITIAL_ANGLE, perturbation=0.0, seeds=None):
+    """Integrate B bodies of the same build under B gaits in one vectorised RK4 run.
+
+    Parameters
+    ----------
+    params : multileg_ros.model.ChainParameters
+        Shared by all bodies.
+    gaits : sequence of multileg_ros.gaits.WaveGait
+        One per body; forces follow each gait continuously (evaluated at the RK4 stages).
+    t_end, step, output_interval : float
+        As in :func:`simulate` with ``method='rk4'``.
+    states0 : array_like, shape (B, 2 (N+2)), optional
+        Initial states; default the paper's, perturbed with ``seeds[b]`` (default ``b``).
+
+    Returns
+    -------
+    BatchResult
+    """
+    from multileg_ros.gaits import wave_fields, wave_forces
+    n_bodies = len(gaits)
+    n_links = params.n_links
+    if states0 is None:
+        seeds = range(n_bodies) if seeds is None else seeds
+        states0 = np.stack([initial_state(params, initial_angle, perturbation, seed)
+                            for seed in seeds])
+    states = np.array(states0, dtype=float)
+    if states.shape != (n_bodies, 2 * (n_links + 2)):
+        raise ValueError(f'states0 must have shape {(n_bodies, 2 * (n_links + 2))}')
+    time = _sample_times(t_end, output_interval)
+    steps_per_sample = output_interval / step
+    if abs(steps_per_sample - round(steps_per_sample)) > 1e-9:
+        raise ValueError(f'output_interval must be a multiple of step {step}')
+    steps_per_sample = int(round(steps_per_sample))
+    stepper = RK4Stepper(params, step)
+    fields = wave_fields(gaits)
+
+    def forces_at(t):
+        return wave_forces(*fields, t, n_links)
+
+    phi = np.empty((len(time), n_bodies, n_links - 1))
+    speed = np.empty((len(time), n_bodies))
+    power = np.empty((len(time), n_bodies))
+
+    def record(sample, state, t):
+        q, qd = split_state(state, params)
+        phi[sample] = model.joint_angles(q)
+        speed[sample] = model.head_speed(qd)
+        power[sample] = model.power_balance(q, qd, forces_at(t), params)['forcing']
+
+    record(0, states, 0.0)
+    h = stepper.step_size
+    step_index = 0
+    for sample in range(1, len(time)):
+        for _ in range(steps_per_sample):
+            t = step_index * h
+            states = rk4_step(params, states, h, forces_at(t), forces_at(t + 0.5 * h),
+                              forces_at(t + h))
+            step_index += 1
+        if not np.all(np.isfinite(states)):
+            raise RuntimeError(f'a state became non-finite near t = {step_index * h:.6g}')
+        record(sample, states, time[sample])
+    return BatchResult(time, phi, speed, power, states)

@@ -1,0 +1,325 @@
+"""Parameter studies: a grid over gait and body parameters, run in batches, resumable.
+
+Points that share a body (all body parameters equal) are integrated together as one batch
+(:func:`multileg_ros.simulation.simulate_batch`), and their Floquet exponents come from one
+batched monodromy computation.  Batches are independent tasks: run here on all cores
+(processes) or on a Dask cluster.  Every finished point is appended to ``points.jsonl`` in
+the output directory, so an interrupted sweep started again skips what is done.
+
+Cost of transport (dimensionless): mean power delivered by the leg forces divided by the
+total weight-equivalent force ``N m g`` (``g* = 1``) times the mean head speed, both over
+the last quarter of the run.
+"""
+
+from dataclasses import dataclass
+import itertools
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from multileg_ros import floquet, gaits
+from multileg_ros.analysis import largest_late_amplitude
+from multileg_ros.model import ChainParameters
+from multileg_ros.simulation import initial_state, simulate_batch
+
+__all__ = ['AXES', 'parse_axis', 'SweepSpec', 'run_batch', 'run_sweep', 'COLUMNS']
+
+GAIT_AXES = ('phase_lag', 'period', 'amplitude')
+BODY_AXES = ('spring_stiffness', 'damper_coefficient', 'drag_across', 'n_links')
+AXES = GAIT_AXES + BODY_AXES
+ALIASES = {'k': 'spring_stiffness', 'd': 'damper_coefficient', 'c_y': 'drag_across',
+           'N': 'n_links', 'lag': 'phase_lag'}
+METRIC_COLUMNS = ('leading_exponent', 'late_amplitude', 'late_head_speed', 'mean_power',
+                  'cost_of_transport', 'onset_time', 'growth_rate')
+FLOQUET_STEPS = 200
+
+
+def parse_axis(text):
+    """``name=start:stop:count`` or ``name=v1,v2,...`` -> ``(name, values)``.
+
+    Raises
+    ------
+    ValueError
+        Naming the axis and what is wrong with it.
+    """
+    name, sep, spec = text.partition('=')
+    name = ALIASES.get(name.strip(), name.strip())
+    if not sep or not spec:
+        raise ValueError(f'axis {text!r}: expected NAME=START:STOP:COUNT or NAME=V1,V2,...')
+    if name not in AXES:
+        raise ValueError(f'unknown axis {name!r}; choose from {", ".join(AXES)}')
+    try:
+        if ':' in spec:
+            start, stop, count = spec.split(':')
+            count = int(count)
+            if count < 1:
+                raise ValueError
+            values = np.linspace(float(start), float(stop), count).tolist()
+        else:
+            values = [float(v) for v in spec.split(',')]
+    except ValueError:
+        raise ValueError(f'axis {name}: cannot read {spec!r} as START:STOP:COUNT (COUNT >= 1) '
+                         'or a list of numbers') from None
+    if not all(math.isfinite(v) for v in values):
+        raise ValueError(f'axis {name}: values must be finite')
+    if name == 'n_links':
+        if any(v != int(v) or v < 2 for v in values):
+            raise ValueError(f'axis n_links: values must be whole numbers >= 2, got {values}')
+        values = [int(v) for v in values]
+    return name, values
+
+
+@dataclass
+class SweepSpec:
+    """What a sweep computes.  Building it validates every point."""
+
+    axes: list
+    gait_name: str = 'direct'
+    t_end: float = 600.0
+    step: float = 0.01
+    output_interval: float = 0.1
+    perturbation: float = 1e-6
+    seed: int = 0
+
+    def __post_init__(self):
+        names = [name for name, _ in self.axes]
+        if not names:
+            raise ValueError('give at least one --axis')
+        if len(set(names)) != len(names):
+            raise ValueError(f'an axis is given twice: {", ".join(names)}')
+        if self.gait_name not in ('direct', 'retrograde', 'constant'):
+            raise ValueError(f'unknown gait {self.gait_name!r}')
+        for point in self.points():
+            self.body_of(point)
+            self.gait_of(point)
+
+    def as_dict(self):
+        return {'axes': [[n, list(v)] for n, v in self.axes], 'gait_name': self.gait_name,
+                't_end': self.t_end, 'step': self.step, 'output_interval': self.output_interval,
+                'perturbation': self.perturbation, 'seed': self.seed}
+
+    def points(self):
+        """``[(index, {axis: value})]`` over the grid."""
+        names = [name for name, _ in self.axes]
+        grid = itertools.product(*[values for _, values in self.axes])
+        return [(index, dict(zip(names, values))) for index, values in enumerate(grid)]
+
+    def body_of(self, values):
+        body = {name: values[name] for name in BODY_AXES if name in values}
+        return ChainParameters(**body)
+
+    def gait_of(self, values):
+        wave = {name: values[name] for name in GAIT_AXES if name in values}
+        lag = wave.pop('phase_lag', gaits.PAPER_PHASE_LAG)
+        if self.gait_name == 'constant' or 'phase_lag' not in values:
+            return gaits.make_gait(self.gait_name, phase_lag=lag, **wave)
+        # The lag axis runs through retrograde (< 0), synchronous (0) and direct (> 0).
+        return gaits.WaveGait(phase_lag=lag, name=f'lag {lag:+.3f}', **{
+            'amplitude': wave.get('amplitude', gaits.PAPER_AMPLITUDE),
+            'offset': gaits.PAPER_OFFSET,
+            'period': wave.get('period', gaits.PAPER_PERIOD)})
+
+    def batches(self, max_batch=50, skip=()):
+        """Points grouped by body, in chunks of at most ``max_batch``."""
+        groups = {}
+        for index, values in self.points():
+            if index in skip:
+                continue
+            groups.setdefault(self.body_of(values), []).append((index, values))
+        return [members[i:i + max_batch] for members in groups.values()
+                for i in range(0, len(members), max_batch)]
+
+
+def _floquet_exponents(params, gait_list, steps=FLOQUET_STEPS):
+    """Leading Floquet exponent of each gait's straight walk, all in one batched flow."""
+    states0 = np.stack([floquet.periodic_straight_walk(params, g) for g in gait_list])
+    size = states0.shape[1]
+    epsilon = floquet.DIFFERENCE_STEP
+    perturbations = epsilon * np.eye(size)
+    batch = np.concatenate([np.concatenate((s + perturbations, s - perturbations))
+                            for s in states0])
+    repeated = [g for g in gait_list for _ in range(2 * size)]
+    end = floquet.flow_batch(params, repeated, batch, steps)
+    exponents = []
+    for b, (gait, state0) in enumerate(zip(gait_list, states0)):
+        block = end[b * 2 * size:(b + 1) * 2 * size]
+        matrix = (block[:size] - block[size:]).T / (2.0 * epsilon)
+        _, multipliers = floquet.split_symmetries(matrix, state0, params)
+        exponents.append(float(np.log(np.abs(multipliers[0])) / gait.period))
+    return exponents
+
+
+def run_batch(spec_dict, members):
+    """Simulate and analyse one batch of points (same body); returns one row per point.
+
+    A plain function of plain data, so that process pools and Dask can ship it.
+    """
+    spec = SweepSpec(**{**spec_dict, 'axes': [tuple(a) for a in spec_dict['axes']]}) \
+        if isinstance(spec_dict, dict) else spec_dict
+    params = spec.body_of(members[0][1])
+    gait_list = [spec.gait_of(values) for _, values in members]
+    states0 = np.stack([initial_state(params, perturbation=spec.perturbation, seed=spec.seed)
+                        for _ in members])
+    result = simulate_batch(params, gait_list, spec.t_end, spec.step, spec.output_interval,
+                            states0=states0)
+    exponents = _floquet_exponents(params, gait_list)
+    rows = []
+    for b, ((index, values), exponent) in enumerate(zip(members, exponents)):
+        metrics = result.metrics(b)
+        speed = metrics['late_head_speed']
+        weight = params.n_links * params.mass
+        rows.append({'index': index, **values, 'leading_exponent': exponent,
+                     'late_amplitude': largest_late_amplitude(metrics),
+                     'late_head_speed': speed, 'mean_power': metrics['mean_power'],
+                     'cost_of_transport': metrics['mean_power'] / (weight * speed)
+                     if speed > 0 else math.inf,
+                     'onset_time': metrics['onset_time'], 'growth_rate': metrics['growth_rate']})
+    return rows
+
+
+def _check_manifest(out_dir, spec):
+    manifest = out_dir / 'sweep.json'
+    wanted = spec.as_dict()
+    if manifest.exists():
+        if json.loads(manifest.read_text()) != json.loads(json.dumps(wanted)):
+            raise ValueError(f'{out_dir} holds a different sweep (sweep.json differs); '
+                             'choose another --out')
+    else:
+        manifest.write_text(json.dumps(wanted, indent=2) + '\n')
+
+
+def finished_points(out_dir):
+    """Rows already computed in ``out_dir/points.jsonl`` (a torn last line is ignored)."""
+    path = Path(out_dir) / 'points.jsonl'
+    rows = {}
+    if path.exists():
+        for line in path.read_text().splitlines():
+            try:
+                row = json.loads(line)
+            except json.JSONDecodeError:
+                continue
+            rows[row['index']] = row
+    return rows
+
+
+def run_sweep(spec, out_dir, engine='processes', workers=None, scheduler=None, max_batch=50,
+              progress=None):
+    """Run (or finish) a sweep into ``out_dir``; returns all rows sorted by point index.
+
+    Parameters
+    ----------
+    engine : {'processes', 'dask', 'serial'}
+        ``processes``: a local process pool of ``workers`` (default: all cores); ``dask``: a
+        ``dask.distributed`` cluster at ``scheduler``, or a LocalCluster when it is None.
+    """
+    import os
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    _check_manifest(out_dir, spec)
+    done = finished_points(out_dir)
+    batches = spec.batches(max_batch, skip=set(done))
+    total = len(spec.points())
+    workers = workers or os.cpu_count() or 1
+    with open(out_dir / 'points.jsonl', 'a') as sink:
+        def collect(rows):
+            for row in rows:
+                sink.write(json.dumps(row) + '\n')
+                done[row['index']] = row
+            sink.flush()
+            if progress:
+                progress(len(done), total)
+
+        if progress:
+            progress(len(done), total)
+        spec_dict = spec.as_dict()
+        if engine == 'serial' or not batches:
+            for members in batches:
+                collect(run_batch(spec_dict, members))
+        elif engine == 'processes':
+            from concurrent.futures import ProcessPoolExecutor, as_completed
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                futures = [pool.submit(run_batch, spec_dict, m) for m in batches]
+                for future in as_completed(futures):
+                    collect(future.result())
+        elif engine == 'dask':
+            _run_on_dask(spec_dict, batches, scheduler, workers, collect)
+        else:
+            raise ValueError(f'unknown engine {engine!r}')
+    rows = [done[i] for i in sorted(done)]
+    write_table(out_dir / 'sweep.csv', rows, [name for name, _ in spec.axes])
+    return rows
+
+
+def _run_on_dask(spec_dict, batches, scheduler, workers, collect):
+    from dask.distributed import Client, LocalCluster, as_completed
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+        client = Client(cluster)
+    else:
+        client = Client(scheduler)
+    try:
+        futures = [client.submit(run_batch, spec_dict, m, pure=False) for m in batches]
+        for future in as_completed(futures):
+            collect(future.result())
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+COLUMNS = METRIC_COLUMNS
+
+
+def write_table(path, rows, axis_names):
+    """A tidy CSV: one row per point, the axes then the metrics."""
+    import csv
+    columns = ['index'] + list(axis_names) + list(METRIC_COLUMNS)
+    with open(path, 'w', newline='') as stream:
+        writer = csv.DictWriter(stream, fieldnames=columns, extrasaction='ignore')
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: ('' if row.get(k) is None else row.get(k)) for k in columns})
+
+
+def plot_sweep(rows, axis_names, out_dir, image_format='png'):
+    """A line plot per metric for one axis, heat maps for two; returns the files written."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    out_dir = Path(out_dir)
+    metrics = ('leading_exponent', 'late_amplitude', 'late_head_speed', 'cost_of_transport')
+    if len(axis_names) == 1:
+        name = axis_names[0]
+        x = [row[name] for row in rows]
+        fig, axes = plt.subplots(len(metrics), 1, figsize=(7, 2.2 * len(metrics)), sharex=True)
+        for ax, metric in zip(axes, metrics):
+            ax.plot(x, [np.nan if row[metric] is None else row[metric] for row in rows], 'o-',
+                    ms=3)
+            ax.set_ylabel(metric.replace('_', ' '))
+            ax.grid(alpha=0.3)
+        axes[0].axhline(0.0, color='k', lw=0.6)
+        axes[-1].set_xlabel(name)
+    elif len(axis_names) == 2:
+        first, second = axis_names
+        xs = sorted({row[first] for row in rows})
+        ys = sorted({row[second] for row in rows})
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+        for ax, metric in zip(axes, ('leading_exponent', 'cost_of_transport')):
+            grid = np.full((len(ys), len(xs)), np.nan)
+            for row in rows:
+                grid[ys.index(row[second]), xs.index(row[first])] = row[metric]
+            image = ax.pcolormesh(xs, ys, grid, shading='nearest')
+            fig.colorbar(image, ax=ax, label=metric.replace('_', ' '))
+            ax.set_xlabel(first)
+            ax.set_ylabel(second)
+    else:
+        return []
+    fig.tight_layout()
+    path = out_dir / f'sweep.{image_format}'
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return [path]
