@@ -91,9 +91,9 @@ class SweepSpec:
             raise ValueError(f'an axis is given twice: {", ".join(names)}')
         if self.gait_name not in ('direct', 'retrograde', 'constant'):
             raise ValueError(f'unknown gait {self.gait_name!r}')
-        for point in self.points():
-            self.body_of(point)
-            self.gait_of(point)
+        for _, values in self.points():
+            self.body_of(values)
+            self.gait_of(values)
 
     def as_dict(self):
         return {'axes': [[n, list(v)] for n, v in self.axes], 'gait_name': self.gait_name,
@@ -121,15 +121,24 @@ class SweepSpec:
             'offset': gaits.PAPER_OFFSET,
             'period': wave.get('period', gaits.PAPER_PERIOD)})
 
-    def batches(self, max_batch=50, skip=()):
-        """Points grouped by body, in chunks of at most ``max_batch``."""
+    def batches(self, max_batch=50, skip=(), workers=1):
+        """Points grouped by body, split evenly into chunks of at most ``max_batch``.
+
+        A group is cut into at least ``workers`` chunks when it has that many points, so
+        that every worker gets a share.
+        """
         groups = {}
         for index, values in self.points():
             if index in skip:
                 continue
             groups.setdefault(self.body_of(values), []).append((index, values))
-        return [members[i:i + max_batch] for members in groups.values()
-                for i in range(0, len(members), max_batch)]
+        chunks = []
+        for members in groups.values():
+            count = max(math.ceil(len(members) / max_batch),
+                        min(workers, len(members)) if len(groups) < workers else 1)
+            bounds = np.linspace(0, len(members), count + 1).round().astype(int)
+            chunks += [members[a:b] for a, b in zip(bounds[:-1], bounds[1:])]
+        return chunks
 
 
 def _floquet_exponents(params, gait_list, steps=FLOQUET_STEPS):
@@ -219,9 +228,10 @@ def run_sweep(spec, out_dir, engine='processes', workers=None, scheduler=None, m
     out_dir.mkdir(parents=True, exist_ok=True)
     _check_manifest(out_dir, spec)
     done = finished_points(out_dir)
-    batches = spec.batches(max_batch, skip=set(done))
-    total = len(spec.points())
     workers = workers or os.cpu_count() or 1
+    batches = spec.batches(max_batch, skip=set(done),
+                           workers=1 if engine == 'serial' else workers)
+    total = len(spec.points())
     with open(out_dir / 'points.jsonl', 'a') as sink:
         def collect(rows):
             for row in rows:
