@@ -232,22 +232,19 @@ def build_parser():
                                                'body of multi-legged walkers.')
     commands = parser.add_subparsers(dest='command', required=True, parser_class=_Parser)
 
-    reproduce = commands.add_parser('reproduce', help='the paper\'s three gaits, Fig. 2 and 3')
-    reproduce.add_argument('--out', required=True, help='output directory')
-    reproduce.add_argument('--format', choices=('png', 'svg', 'pdf'), default='png')
-    add_run_arguments(reproduce)
-    add_gait_arguments(reproduce)
-    add_model_arguments(reproduce)
-    reproduce.set_defaults(handler=cmd_reproduce)
+    def add_offline_command(name, help_text, handler):
+        command = commands.add_parser(name, help=help_text)
+        if handler is cmd_simulate:
+            command.add_argument('--gait', choices=gaits.GAIT_NAMES, required=True)
+        command.add_argument('--out', required=True, help='output directory')
+        command.add_argument('--format', choices=('png', 'svg', 'pdf'), default='png')
+        add_run_arguments(command)
+        add_gait_arguments(command)
+        add_model_arguments(command)
+        command.set_defaults(handler=handler)
 
-    single = commands.add_parser('simulate', help='one run of one gait')
-    single.add_argument('--gait', choices=gaits.GAIT_NAMES, required=True)
-    single.add_argument('--out', required=True, help='output directory')
-    single.add_argument('--format', choices=('png', 'svg', 'pdf'), default='png')
-    add_run_arguments(single)
-    add_gait_arguments(single)
-    add_model_arguments(single)
-    single.set_defaults(handler=cmd_simulate)
+    add_offline_command('reproduce', 'the paper\'s three gaits, Fig. 2 and 3', cmd_reproduce)
+    add_offline_command('simulate', 'one run of one gait', cmd_simulate)
 
     from multileg_ros import cli_bags, cli_ros, cli_studies
     for module in (cli_ros, cli_bags, cli_studies):

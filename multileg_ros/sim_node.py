@@ -110,7 +110,8 @@ class SimNode(Node):
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
         values = node_parameters.declare(self, NODE_NAME, PARAMETERS, check_parameters)
-        self.config = values
+        self.command_timeout = values['command_timeout']
+        self.add_post_set_parameters_callback(self._on_parameters_set)
         params = ChainParameters(**{name: values[name] for name in ChainParameters.names()})
         self.sim = ChainSimulator(params, values['integration_step'], values['initial_angle'],
                                   values['perturbation'], values['seed'])
@@ -275,7 +276,7 @@ class SimNode(Node):
         if self.last_command_step is None or self.command_timed_out:
             return
         waited = (self.sim.step_index - self.last_command_step) * self.sim.step_size
-        if waited > self.config['command_timeout']:
+        if waited > self.command_timeout:
             self.sim.zero_forces()
             self._publish_applied_forces()
             self.command_timed_out = True
@@ -303,10 +304,16 @@ class SimNode(Node):
         if self.command_timed_out:
             self.command_timed_out = False
             self.get_logger().info('link_forces resumed')
-        if self.lock_step and self.started and not self.paused and not self.finished:
+        if (self.lock_step and self.started and not self.paused and not self.finished
+                and not self.sim.failed):
             self._advance(self.steps_per_command)
             self._publish_clock()
             self.anchor_wall = time.monotonic()
+
+    def _on_parameters_set(self, parameters):
+        for parameter in parameters:
+            if parameter.name == 'command_timeout':
+                self.command_timeout = parameter.value
 
     def _on_reset(self, request, response):
         self.sim.reset(self.get_parameter('initial_angle').value,
@@ -318,6 +325,7 @@ class SimNode(Node):
         self.finished = False
         self.final_command_pending = False
         self.next_progress = 1
+        self.wall_origin_ns = time.time_ns()
         self._anchor()
         self._publish_state()
         self._publish_applied_forces()

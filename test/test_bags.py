@@ -102,6 +102,15 @@ def test_round_trip_of_every_recorded_type(tmp_path, participant, domain_id, sto
     assert metadata.count('RIHS01_') >= 5
 
 
+def finish(process, timeout):
+    """Wait for a process to end by itself (stopping it on failure); returns its output."""
+    try:
+        return process.communicate(timeout=timeout)[0]
+    except BaseException:
+        stop(process)
+        raise
+
+
 def run_lock_step_recording(tmp_path, domain_id, gait, duration, perturbation,
                             steps_per_command=5):
     bag = tmp_path / gait
@@ -113,10 +122,7 @@ def run_lock_step_recording(tmp_path, domain_id, gait, duration, perturbation,
     gait_node = start_console_script('gait_node', {'gait': gait, 'lock_step': True},
                                      domain_id)
     try:
-        sim_output, _ = sim.communicate(timeout=300)
-    except BaseException:
-        stop(sim)
-        raise
+        sim_output = finish(sim, 300)
     finally:
         gait_status, gait_log = stop(gait_node)
         recorder_status, recorder_log = stop(recorder)
@@ -153,10 +159,7 @@ def test_nothing_lost_at_1khz(tmp_path, domain_id):
         'integration_step': 0.001, 'publish_rate': 1000.0, 'duration': 10.0,
         'wait_for_subscribers': 1}, domain_id)
     try:
-        sim_output, _ = sim.communicate(timeout=120)
-    except BaseException:
-        stop(sim)
-        raise
+        sim_output = finish(sim, 120)
     finally:
         recorder_status, recorder_log = stop(recorder)
     assert sim.returncode == 0 and recorder_status == 0, sim_output + recorder_log

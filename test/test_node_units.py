@@ -48,9 +48,14 @@ def test_sim_node_refuses_bad_values_with_a_reason(sim, name, value, reason):
     assert sim.get_parameter(name).value == before or math.isnan(value)
 
 
-def test_sim_node_accepts_a_good_value(sim):
-    assert sim.set_parameters([Parameter('command_timeout', value=2.5)])[0].successful
-    assert sim.get_parameter('command_timeout').value == 2.5
+def test_sim_node_accepts_a_good_value_and_uses_it(sim):
+    assert sim.set_parameters([Parameter('command_timeout', value=0.1)])[0].successful
+    assert sim.get_parameter('command_timeout').value == 0.1
+    sim._on_command(conversions.forces_msg([1.1] * 10))
+    sim._advance(11)
+    assert sim.sim.forces.all() and not sim.command_timed_out
+    sim._advance(1)
+    assert not sim.sim.forces.any() and sim.command_timed_out
 
 
 def test_command_is_held_then_times_out(sim):
