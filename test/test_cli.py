@@ -94,3 +94,29 @@ def test_demo_records_bags_and_holds_the_claims(tmp_path):
     assert (tmp_path / 'fig2.png').is_file() and (tmp_path / 'fig3.png').is_file()
     again = multileg('demo', '--out', tmp_path, '--t-end', '1')
     assert again.returncode == 2 and 'exist already' in again.stderr
+
+
+def test_run_starts_both_nodes_and_ctrl_c_ends_all_with_exit_0(tmp_path):
+    import os
+    import signal
+    import time
+    domain = fresh_domain_id()
+    process = subprocess.Popen([str(BIN / 'multileg'), 'run', '--gait', 'direct',
+                                '--real-time-factor', '5', '--domain-id', str(domain)],
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                               start_new_session=True)
+    time.sleep(5.0)
+    assert process.poll() is None
+    os.killpg(process.pid, signal.SIGINT)
+    output, _ = process.communicate(timeout=30)
+    assert process.returncode == 0, output
+    assert '[sim_node]: simulating N=10 links' in output
+    assert '[gait_node]: direct gait for 10 links' in output
+    assert 'Traceback' not in output
+
+
+def test_run_with_duration_ends_by_itself(tmp_path):
+    result = multileg('run', '--gait', 'retrograde', '--duration', '5', '--lock-step',
+                      '--domain-id', fresh_domain_id(), timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert 'reached duration 5 s after publishing 501 states' in result.stderr

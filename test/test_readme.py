@@ -1,0 +1,22 @@
+"""The README's two commands and what CI runs stay the same."""
+
+from pathlib import Path
+import re
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def readme_commands():
+    text = (REPO / 'README.md').read_text()
+    section = text.split('## On a fresh machine', 1)[1].split('\n## ', 1)[0]
+    return [line.strip() for line in section.splitlines() if line.startswith('    ')]
+
+
+def test_ci_runs_the_readme_set_up_and_test_command():
+    setup, tests = readme_commands()
+    ci = (REPO / '.ci' / 'run').read_text()
+    install = re.search(r"pip install (-e '[^']+')", setup).group(1)
+    assert re.search(r"pip install --quiet " + re.escape(install), ci)
+    assert 'python3 -m venv .venv' in setup and 'python3 -m venv .venv' in ci
+    assert tests in ci.splitlines()
+    assert setup.endswith('multileg demo --out results')
