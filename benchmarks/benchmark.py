@@ -164,6 +164,7 @@ def bench_publish_jitter(seconds):
     from rclpy.context import Context
     from rclpy.node import Node
     from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from geometry_msgs.msg import PoseStamped, TwistStamped
     from sensor_msgs.msg import JointState
     from multileg_ros.node_main import make_executor
     env = ros_environment(91)
@@ -177,9 +178,12 @@ def bench_publish_jitter(seconds):
     arrivals = []
     try:
         node = Node('jitter_probe', context=context)
+        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         node.create_subscription(JointState, 'joint_states',
-                                 lambda _: arrivals.append(time.monotonic()),
-                                 QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+                                 lambda _: arrivals.append(time.monotonic()), qos)
+        # sim_node starts once each state topic has a subscriber.
+        node.create_subscription(PoseStamped, 'head_pose', lambda _: None, qos)
+        node.create_subscription(TwistStamped, 'head_twist', lambda _: None, qos)
         executor = make_executor(context)
         executor.add_node(node)
         deadline = time.monotonic() + seconds + 30
