@@ -5,6 +5,8 @@ Times are integer nanoseconds throughout; the frames follow REP-105 (``odom`` wo
 
 import math
 
+import numpy as np
+
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, PoseStamped, TwistStamped
 from rosgraph_msgs.msg import Clock
@@ -38,9 +40,9 @@ def joint_state_msg(time_ns, names, positions, velocities, efforts):
     msg = JointState()
     msg.header.stamp = time_msg(time_ns)
     msg.name = list(names)
-    msg.position = [float(v) for v in positions]
-    msg.velocity = [float(v) for v in velocities]
-    msg.effort = [float(v) for v in efforts]
+    msg.position = np.asarray(positions, dtype=float).tolist()
+    msg.velocity = np.asarray(velocities, dtype=float).tolist()
+    msg.effort = np.asarray(efforts, dtype=float).tolist()
     return msg
 
 
@@ -74,7 +76,7 @@ def forces_msg(forces):
     """``std_msgs/Float64MultiArray`` of one force per link, head first."""
     msg = Float64MultiArray()
     msg.layout.dim = [MultiArrayDimension(label='links', size=len(forces), stride=len(forces))]
-    msg.data = [float(f) for f in forces]
+    msg.data = np.asarray(forces, dtype=float).tolist()
     return msg
 
 

@@ -209,6 +209,8 @@ def accelerations(q, qd, forces, params):
                          f'{q.shape[-1]} and {qd.shape[-1]}')
     if q.shape[:-1] != qd.shape[:-1]:
         q, qd = np.broadcast_arrays(q, qd)
+    if qd.strides[-1] != qd.itemsize:
+        qd = np.ascontiguousarray(qd)
     batch_shape = q.shape[:-1]
     length = params.link_length
     half = 0.5 * length
@@ -220,8 +222,8 @@ def accelerations(q, qd, forces, params):
     omega = qd[..., 2:]
     axis = np.exp(1j * theta)
     swing = 1j * omega * axis
-    com_velocity = ((qd[..., 0:1] + 1j * qd[..., 1:2])
-                    - length * (np.cumsum(swing, axis=-1) - 0.5 * swing))
+    head_velocity = qd[..., 0:2].view(np.complex128)
+    com_velocity = head_velocity - length * (np.cumsum(swing, axis=-1) - 0.5 * swing)
     body_velocity = axis.conj() * com_velocity
     external = (forces - params.drag_along * body_velocity.real
                 - 1j * params.drag_across * body_velocity.imag) * axis
@@ -229,12 +231,13 @@ def accelerations(q, qd, forces, params):
     joint_torque = np.zeros(batch_shape + (n_links + 1,))
     joint_torque[..., 1:-1] = (params.spring_stiffness * (theta[..., 1:] - theta[..., :-1])
                                + params.damper_coefficient * (omega[..., 1:] - omega[..., :-1]))
-    link_torque = np.diff(joint_torque, axis=-1)
+    link_torque = joint_torque[..., 1:] - joint_torque[..., :-1]
 
     # Joint rows: rhs_j = g_j + g_{j+1} + (F_{j+1} - F_j) / m, g = (l/2) t (i tau / I - omega^2).
     omega_sq = omega * omega
     swing_term = half * axis * (1j * inv_inertia * link_torque - omega_sq)
-    rhs = swing_term[..., :-1] + swing_term[..., 1:] + inv_mass * np.diff(external, axis=-1)
+    rhs = (swing_term[..., :-1] + swing_term[..., 1:]
+           + inv_mass * (external[..., 1:] - external[..., :-1]))
 
     cos_t = axis.real
     sin_t = axis.imag

@@ -150,6 +150,7 @@ class SimNode(Node):
         self.link_names = [f'link{i}' for i in range(1, params.n_links + 1)]
         self.next_progress = 1
         self.started = False
+        self.awaited_step = None
         self.final_command_pending = False
         self.published_states = 0
         self.timer = None
@@ -178,7 +179,7 @@ class SimNode(Node):
         self._publish_state()
         self._publish_applied_forces()
         if self.lock_step:
-            self._publish_clock()
+            self._await_command()
             self.timer = self.create_timer(LOCK_STEP_RETRY_WALL, self._repeat_clock,
                                            clock=STEADY_CLOCK)
             mode = (f'lock-step: {self.steps_per_command} step(s) per link_forces command')
@@ -209,7 +210,7 @@ class SimNode(Node):
     def _advance(self, n_steps):
         """Advance up to ``n_steps`` steps, publishing at every publish instant passed."""
         sim = self.sim
-        for _ in range(n_steps):
+        for step in range(n_steps):
             if self.finished or sim.failed:
                 return
             self._check_command_timeout()
@@ -218,6 +219,12 @@ class SimNode(Node):
                     f'state became non-finite at t = {sim.time:.6g} s; integration stopped '
                     '(call ~/reset to start again)')
                 return
+            reached_end = (self.duration_steps is not None
+                           and sim.step_index >= self.duration_steps)
+            if self.lock_step and (step == n_steps - 1 or reached_end):
+                # Ask for the next command before publishing: the gait node computes it
+                # while the states go out.
+                self._await_command()
             if sim.step_index % self.publish_every == 0:
                 self._publish_state()
             if self.duration_steps is not None:
@@ -248,7 +255,7 @@ class SimNode(Node):
             self.finished = True
         elif (not self.paused and not self.finished and not self.sim.failed
                 and waited > LOCK_STEP_RETRY_WALL):
-            self._publish_clock()
+            self._await_command(again=True)
 
     def _run_fast(self):
         if not self.paused and not self.finished:
@@ -307,7 +314,6 @@ class SimNode(Node):
         if (self.lock_step and self.started and not self.paused and not self.finished
                 and not self.sim.failed):
             self._advance(self.steps_per_command)
-            self._publish_clock()
             self.anchor_wall = time.monotonic()
 
     def _on_parameters_set(self, parameters):
@@ -330,7 +336,7 @@ class SimNode(Node):
         self._publish_state()
         self._publish_applied_forces()
         if self.lock_step:
-            self._publish_clock()
+            self._await_command(again=True)
         response.success = True
         response.message = 'reset to the initial state at t = 0'
         return response
@@ -371,6 +377,12 @@ class SimNode(Node):
         timeout = Duration(seconds=timeout_s)
         for publisher in (self.joint_pub, self.pose_pub, self.twist_pub, self.applied_pub):
             publisher.wait_for_all_acked(timeout)
+
+    def _await_command(self, again=False):
+        """Lock-step: publish the current time once, which the gait node answers."""
+        if again or self.awaited_step != self.sim.step_index:
+            self.awaited_step = self.sim.step_index
+            self._publish_clock()
 
     def _publish_clock(self):
         if self.clock_pub is not None:
