@@ -19,7 +19,6 @@ import re
 import statistics
 import subprocess
 import sys
-import tempfile
 import time
 
 import numpy as np
@@ -103,7 +102,8 @@ def bench_reproduction(full):
             simulate(params, make_gait(name), t_end, perturbation=1e-9)
 
     repeat = 3
-    report(f'paper reproduction, 3 gaits, t = 0 ... {t_end:g}, ode45', median_time(baseline, repeat),
+    report(f'paper reproduction, 3 gaits, t = 0 ... {t_end:g}, ode45',
+           median_time(baseline, repeat),
            median_time(project, repeat), 5)
 
 
@@ -150,8 +150,9 @@ def bench_lock_step(duration):
         gait.send_signal(2)
         gait.wait(10)
     lines = sim.stderr.splitlines()
-    start = float(LOG_TIME.search(next(l for l in lines if 'simulating' in l)).group(1))
-    end = float(LOG_TIME.search(next(l for l in lines if 'reached duration' in l)).group(1))
+    start = float(LOG_TIME.search(next(line for line in lines if 'simulating' in line)).group(1))
+    end = float(LOG_TIME.search(next(line for line in lines
+                                              if 'reached duration' in line)).group(1))
     factor = duration / (end - start)
     verdict = 'met' if factor >= 20 else 'MISSED'
     print(f'{"sim_node lock-step with gait_node, N=10, 0.01":<46} {"":>11} {factor:>11.2f} x   '

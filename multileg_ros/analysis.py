@@ -17,7 +17,7 @@ LATE_FRACTION = 0.25
 
 
 def reported_joints(n_links):
-    """The 1-based joints shown in the paper's Fig. 2: first, middle and last (1, 5, 9 for N=10)."""
+    """1-based joints of the paper's Fig. 2: first, middle and last (1, 5, 9 for N = 10)."""
     return sorted({1, max(1, n_links // 2), n_links - 1})
 
 

@@ -56,7 +56,7 @@ def _finite_float(text):
 
 def add_model_arguments(parser):
     """Options for every :class:`ChainParameters` field (``--n-links``, ``--mass`` ...)."""
-    group = parser.add_argument_group('model (dimensionless, defaults: the paper\'s Table 1)')
+    group = parser.add_argument_group("model (dimensionless, defaults: the paper's Table 1)")
     defaults = ChainParameters()
     for name in ChainParameters.names():
         kind = int if name == 'n_links' else float
@@ -243,7 +243,7 @@ def build_parser():
         add_model_arguments(command)
         command.set_defaults(handler=handler)
 
-    add_offline_command('reproduce', 'the paper\'s three gaits, Fig. 2 and 3', cmd_reproduce)
+    add_offline_command('reproduce', "the paper's three gaits, Fig. 2 and 3", cmd_reproduce)
     add_offline_command('simulate', 'one run of one gait', cmd_simulate)
 
     from multileg_ros import cli_bags, cli_ros, cli_studies

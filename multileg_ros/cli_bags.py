@@ -2,7 +2,6 @@
 
 from concurrent.futures import ThreadPoolExecutor
 import os
-from pathlib import Path
 import subprocess
 import sys
 import threading

@@ -75,7 +75,7 @@ def register(commands, parser_helpers):
     floquet = commands.add_parser('floquet', help='stability of the straight walk')
     floquet.add_argument('--gait', choices=gaits.GAIT_NAMES, required=True)
     floquet.add_argument('--lag', type=float, default=None,
-                         help='signed phase lag per link [rad], overriding the gait\'s sign')
+                         help="signed phase lag per link [rad], overriding the gait's sign")
     floquet.add_argument('--steps-per-period', type=int, default=600)
     floquet.add_argument('--json', help='write the result to this file')
     add_gait_arguments(floquet)

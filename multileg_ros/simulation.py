@@ -13,8 +13,8 @@ from scipy.integrate import solve_ivp
 
 from multileg_ros import model
 
-__all__ = ['initial_state', 'rk4_step', 'RK4Stepper', 'simulate_batch', 'BatchResult', 'SimulationResult', 'simulate', 'split_state',
-           'PAPER_INITIAL_ANGLE']
+__all__ = ['initial_state', 'rk4_step', 'RK4Stepper', 'simulate_batch', 'BatchResult',
+           'SimulationResult', 'simulate', 'split_state', 'PAPER_INITIAL_ANGLE']
 
 PAPER_INITIAL_ANGLE = 0.01
 

@@ -88,7 +88,7 @@ class ChainSimulator:
         self.forces = np.zeros(self.params.n_links)
 
     def advance(self, n_steps=1):
-        """Advance ``n_steps`` steps; returns ``False`` (and sets ``failed``) on a non-finite state.
+        """Advance ``n_steps`` steps; ``False`` (and ``failed`` set) on a non-finite state.
 
         The last finite state is kept when the integration fails.
         """

@@ -5,3 +5,22 @@ import sys
 # Tests talk over loopback only, unless the caller chose otherwise.
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
+
+
+import pytest  # noqa: E402
+
+from ros_helpers import fresh_domain_id, Participant  # noqa: E402
+
+
+@pytest.fixture
+def domain_id():
+    """A ROS_DOMAIN_ID of this test alone."""
+    return fresh_domain_id()
+
+
+@pytest.fixture
+def participant(domain_id):
+    """An rclpy node in the test process on the test's domain."""
+    p = Participant(domain_id)
+    yield p
+    p.close()

@@ -84,7 +84,8 @@ def generalised_forces(q, qd, forces, p):
         axis = np.array([np.cos(theta), np.sin(theta)])
         lateral = np.array([-np.sin(theta), np.cos(theta)])
         v = np.array(velocities[i])
-        force = (forces[i] - p.drag_along * axis @ v) * axis - p.drag_across * (lateral @ v) * lateral
+        force = ((forces[i] - p.drag_along * axis @ v) * axis
+                 - p.drag_across * (lateral @ v) * lateral)
         total += jacobian.T @ force
     return total
 

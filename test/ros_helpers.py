@@ -95,15 +95,3 @@ class Participant:
         self.executor.shutdown()
         self.node.destroy_node()
         self.context.try_shutdown()
-
-
-@pytest.fixture
-def domain_id():
-    return fresh_domain_id()
-
-
-@pytest.fixture
-def participant(domain_id):
-    p = Participant(domain_id)
-    yield p
-    p.close()

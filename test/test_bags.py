@@ -4,7 +4,6 @@ import json
 import re
 import shutil
 import subprocess
-import sys
 import time
 
 import numpy as np
@@ -21,7 +20,7 @@ from multileg_ros.bags import read_run
 from multileg_ros.gaits import make_gait
 from multileg_ros.model import ChainParameters
 from multileg_ros.simulation import simulate
-from ros_helpers import BIN, domain_id, participant, start_console_script, stop  # noqa: F401
+from ros_helpers import BIN, start_console_script, stop
 
 TYPESTORE = get_typestore(Stores.ROS2_KILTED)
 

@@ -14,7 +14,7 @@ from multileg_ros import conversions
 from multileg_ros.gaits import make_gait
 from multileg_ros.model import ChainParameters
 from multileg_ros.simulation import simulate
-from ros_helpers import domain_id, participant, start_console_script, stop  # noqa: F401
+from ros_helpers import start_console_script, stop
 
 DEEP = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
 

@@ -16,7 +16,7 @@ def test_ci_runs_the_readme_set_up_and_test_command():
     setup, tests = readme_commands()
     ci = (REPO / '.ci' / 'run').read_text()
     install = re.search(r"pip install (-e '[^']+')", setup).group(1)
-    assert re.search(r"pip install --quiet " + re.escape(install), ci)
+    assert re.search(r'pip install --quiet ' + re.escape(install), ci)
     assert 'python3 -m venv .venv' in setup and 'python3 -m venv .venv' in ci
     assert tests in ci.splitlines()
     assert setup.endswith('multileg demo --out results')
