@@ -176,7 +176,7 @@ def joint_torques(q, qd, params):
              + params.damper_coefficient * joint_velocities(qd))
 
 
-def accelerations(q, qd, forces, params):
+def accelerations(q, qd, forces, params, out=None):
     """Generalised accelerations ``q_ddot`` of equation (1), by an O(N) Newton-Euler pass.
 
     Parameters
@@ -186,6 +186,8 @@ def accelerations(q, qd, forces, params):
     forces : array_like, shape (..., N) or broadcastable
         Force on each link's COM along its axis, pointing forward.
     params : ChainParameters
+    out : ndarray, shape (..., N+2), optional
+        Where to write the result.
 
     Returns
     -------
@@ -261,7 +263,7 @@ def accelerations(q, qd, forces, params):
     padded = np.zeros(batch_shape + (n_links + 1,), dtype=complex)
     padded[..., 1:-1] = _solve_stacked_bands(band, rhs)
     total = padded[..., 1:] + padded[..., :-1]
-    result = np.empty(batch_shape + (n_links + 2,))
+    result = np.empty(batch_shape + (n_links + 2,)) if out is None else out
     angular = result[..., 2:]
     np.multiply(inv_inertia, link_torque - half * (axis.conj() * total).imag, out=angular)
     head = (inv_mass * (external[..., 0] + padded[..., 1])
@@ -305,13 +307,17 @@ def _solve_stacked_bands(band, rhs):
     return solution.view(complex).reshape(rhs.shape)
 
 
-def state_derivative(state, forces, params):
-    """Time derivative of ``state = [q, qd]`` (shape ``(..., 2(N+2))``)."""
+def state_derivative(state, forces, params, out=None):
+    """Time derivative of ``state = [q, qd]`` (shape ``(..., 2(N+2))``), into ``out`` if given."""
     state = np.asarray(state, dtype=float)
     n_coordinates = params.n_links + 2
     q = state[..., :n_coordinates]
     qd = state[..., n_coordinates:]
-    return np.concatenate((qd, accelerations(q, qd, forces, params)), axis=-1)
+    if out is None:
+        return np.concatenate((qd, accelerations(q, qd, forces, params)), axis=-1)
+    out[..., :n_coordinates] = qd
+    accelerations(q, qd, forces, params, out=out[..., n_coordinates:])
+    return out
 
 
 def kinetic_energy(q, qd, params):

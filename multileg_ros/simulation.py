@@ -90,10 +90,36 @@ class RK4Stepper:
             raise ValueError(f'step must be positive and finite, got {step}')
         self.params = params
         self.step_size = float(step)
+        self._buffers = None
 
     def step(self, state, forces):
         """Advance ``state`` by one step under constant ``forces``; returns the new state."""
         return rk4_step(self.params, state, self.step_size, forces, forces, forces)
+
+    def step_into(self, state, forces, out):
+        """:meth:`step` writing into ``out``, with the stage arrays kept between calls."""
+        if self._buffers is None or self._buffers[0].shape != state.shape:
+            self._buffers = tuple(np.empty_like(state) for _ in range(5))
+        k1, k2, k3, k4, stage = self._buffers
+        h = self.step_size
+        derivative = model.state_derivative
+        derivative(state, forces, self.params, out=k1)
+        np.multiply(k1, 0.5 * h, out=stage)
+        stage += state
+        derivative(stage, forces, self.params, out=k2)
+        np.multiply(k2, 0.5 * h, out=stage)
+        stage += state
+        derivative(stage, forces, self.params, out=k3)
+        np.multiply(k3, h, out=stage)
+        stage += state
+        derivative(stage, forces, self.params, out=k4)
+        np.add(k2, k3, out=out)
+        out *= 2.0
+        out += k1
+        out += k4
+        out *= h / 6.0
+        out += state
+        return out
 
 
 @dataclass

@@ -63,6 +63,7 @@ class ChainSimulator:
             self.seed = seed
         self.state = initial_state(self.params, self.initial_angle, self.perturbation,
                                    self.seed)
+        self._spare = np.empty_like(self.state)
         self.step_index = 0
         self.failed = False
 
@@ -95,11 +96,12 @@ class ChainSimulator:
         if self.failed:
             return False
         for _ in range(n_steps):
-            new_state = self.stepper.step(self.state, self.forces)
-            if not np.all(np.isfinite(new_state)):
+            new_state = self.stepper.step_into(self.state, self.forces, self._spare)
+            # The sum is finite exactly when every entry is (short of overflow, a failure too).
+            if not math.isfinite(new_state.sum()):
                 self.failed = True
                 return False
-            self.state = new_state
+            self._spare, self.state = self.state, new_state
             self.step_index += 1
         return True
 

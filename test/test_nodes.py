@@ -94,17 +94,17 @@ def test_gait_switch_by_parameter_and_refusal(participant, domain_id):
         results = participant.set_parameters('gait_node', gait='direct')
         assert results[0].successful
         switched_at = len(commands)
-        participant.spin_until(lambda: len(commands) >= switched_at + 5, 6.0,
-                               'commands within one period after the switch')
-        forces = np.array(commands[-1].data) - 1.1
-        phase = np.arcsin(np.clip(forces / 1.1, -1, 1))
-        assert np.ptp(forces) > 0.5
+        # Seen within one period (6 s) of the switch.
+        participant.spin_until(lambda: any(np.ptp(c.data) > 0.5 for c in commands[switched_at:]),
+                               6.0, 'a direct-wave command after the switch')
+        forces = np.array(next(c.data for c in commands[switched_at:]
+                               if np.ptp(c.data) > 0.5)) - 1.1
         # A direct wave: f_i - 1.1 = 1.1 sin(w t + 2 pi i / 10) for some w t.
         candidates = np.linspace(0, 2 * math.pi, 3601)
         index = np.arange(1, 11)
         misfit = [np.max(np.abs(1.1 * np.sin(c + 2 * math.pi * index / 10) - forces))
                   for c in candidates]
-        assert min(misfit) < 0.02, phase
+        assert min(misfit) < 0.02, forces
         refused = participant.set_parameters('gait_node', gait='tripod')
         assert not refused[0].successful
         assert 'constant, direct, retrograde' in refused[0].reason
