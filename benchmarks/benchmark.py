@@ -29,7 +29,7 @@ from multileg_ros import model
 from multileg_ros.dense import accelerations_dense
 from multileg_ros.gaits import GAIT_NAMES, make_gait
 from multileg_ros.model import ChainParameters
-from multileg_ros.simulation import initial_state, simulate, simulate_batch
+from multileg_ros.simulation import initial_state, simulate, simulate_batch, simulate_many
 
 ROWS = []
 
@@ -98,8 +98,8 @@ def bench_reproduction(full):
                       atol=1e-6)
 
     def project():
-        for name in GAIT_NAMES:
-            simulate(params, make_gait(name), t_end, perturbation=1e-9)
+        simulate_many(params, [make_gait(name) for name in GAIT_NAMES], t_end,
+                      perturbation=1e-9)
 
     repeat = 3
     report(f'paper reproduction, 3 gaits, t = 0 ... {t_end:g}, ode45',
@@ -117,7 +117,7 @@ def bench_batch(full):
     # One-by-one: the same RK4 on single bodies; a sample of bodies, scaled to all of them.
     sample_bodies = 1000 if full else 10
     one_by_one = median_time(lambda: [simulate(params, g, t_end, method='rk4', perturbation=1e-6)
-                                      for g in gait_list[:sample_bodies]], 1)
+                                      for g in gait_list[:sample_bodies]], 1 if full else 3)
     one_by_one *= n_bodies / sample_bodies
     batched = median_time(lambda: simulate_batch(params, gait_list, t_end, perturbation=1e-6),
                           1 if full else 3)

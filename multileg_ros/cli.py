@@ -15,7 +15,7 @@ import numpy as np
 
 from multileg_ros import analysis, gaits
 from multileg_ros.model import ChainParameters
-from multileg_ros.simulation import simulate
+from multileg_ros.simulation import simulate, simulate_many
 
 PROGRAM = 'multileg'
 DEFAULT_PERTURBATION = 1e-9
@@ -190,11 +190,22 @@ def report_claims(metrics_by_gait, stream=None):
 def cmd_reproduce(args):
     out_dir = _prepare_out_dir(args.out)
     params = model_from_args(args)
-    runs, metrics = [], {}
-    for name in gaits.GAIT_NAMES:
-        result = _simulate_with_progress(params, gait_from_args(name, args), args)
-        metrics[name] = analysis.result_metrics(result, args.threshold)
-        runs.append(_series(result))
+    gait_list = [gait_from_args(name, args) for name in gaits.GAIT_NAMES]
+    if args.method == 'RK45':
+        # The three bodies together, each with its own adaptive step.
+        progress = Progress(', '.join(gaits.GAIT_NAMES), args.t_end)
+        try:
+            results = simulate_many(params, gait_list, args.t_end, args.rtol, args.atol,
+                                    args.output_interval, perturbation=args.perturbation,
+                                    seed=args.seed, progress=progress)
+        except ValueError as error:
+            raise UsageError(str(error)) from None
+        progress.done()
+    else:
+        results = [_simulate_with_progress(params, gait, args) for gait in gait_list]
+    metrics = {result.gait_name: analysis.result_metrics(result, args.threshold)
+               for result in results}
+    runs = [_series(result) for result in results]
     _write_outputs(out_dir, runs, metrics, args.format)
     print_metrics_table(metrics)
     report_claims(metrics)

@@ -14,7 +14,8 @@ from scipy.integrate import solve_ivp
 from multileg_ros import model
 
 __all__ = ['initial_state', 'rk4_step', 'RK4Stepper', 'simulate_batch', 'BatchResult',
-           'SimulationResult', 'simulate', 'split_state', 'PAPER_INITIAL_ANGLE']
+           'SimulationResult', 'simulate', 'simulate_many', 'split_state',
+           'PAPER_INITIAL_ANGLE']
 
 PAPER_INITIAL_ANGLE = 0.01
 
@@ -414,3 +415,45 @@ def simulate_batch(params, gaits, t_end, step=0.01, output_interval=0.05, states
             raise RuntimeError(f'a state became non-finite near t = {step_index * h:.6g}')
         record(sample, states, time[sample])
     return BatchResult(time, phi, speed, power, states)
+
+
+def simulate_many(params, gaits, t_end, rtol=1e-3, atol=1e-6, output_interval=0.05,
+                  initial_angle=PAPER_INITIAL_ANGLE, perturbation=0.0, seed=0, progress=None):
+    """Several gaits on bodies of the same build, integrated together by Dormand-Prince 5(4).
+
+    Every body keeps its own adaptive step, so each run is what :func:`simulate` with
+    ``method='RK45'`` computes, up to the integrator's tolerance; one right-hand-side call
+    serves all of them.
+
+    Returns
+    -------
+    list of SimulationResult
+        One per gait, in order.
+    """
+    from multileg_ros import dopri
+    from multileg_ros.gaits import wave_fields, wave_forces
+    for name, value in (('rtol', rtol), ('atol', atol), ('t_end', t_end)):
+        if not (math.isfinite(value) and value > 0.0):
+            raise ValueError(f'{name} must be positive, got {value}')
+    if not (math.isfinite(output_interval) and output_interval > 0.0):
+        raise ValueError(f'output_interval must be positive, got {output_interval}')
+    n_links = params.n_links
+    fields = wave_fields(gaits)
+    state0 = initial_state(params, initial_angle, perturbation, seed)
+    states0 = np.tile(state0, (len(gaits), 1))
+    time = _sample_times(t_end, output_interval)
+
+    def rhs(t, y):
+        return model.state_derivative(y, wave_forces(*fields, t, n_links), params)
+
+    report = _ProgressReporter(progress, time[-1])
+    states = dopri.integrate(rhs, states0, time, rtol, atol, report)
+    report(time[-1], force=True)
+    settings = {'method': 'RK45', 'rtol': rtol, 'atol': atol, 'initial_angle': initial_angle,
+                'perturbation': perturbation, 'seed': seed, 'hold_interval': None}
+    results = []
+    for b, gait in enumerate(gaits):
+        q, qd = split_state(states[:, b], params)
+        results.append(SimulationResult(time, q, qd, gait.forces(time, n_links), params,
+                                        getattr(gait, 'name', 'custom'), dict(settings)))
+    return results
