@@ -44,8 +44,22 @@ def median_time(function, repeat, number=1):
     return statistics.median(samples)
 
 
-def report(case, baseline, project, target, unit='s', note=''):
-    ratio = baseline / project
+def paired(baseline, project, repeat, number=1, baseline_number=None):
+    """Alternate baseline and project runs so both see the same machine; medians.
+
+    Returns (baseline time, project time, median of the per-pair ratios).
+    """
+    pairs = []
+    for _ in range(repeat):
+        b = median_time(baseline, 1, baseline_number or number)
+        p = median_time(project, 1, number)
+        pairs.append((b, p, b / p))
+    b, p, r = zip(*pairs)
+    return statistics.median(b), statistics.median(p), statistics.median(r)
+
+
+def report(case, baseline, project, target, unit='s', note='', ratio=None):
+    ratio = baseline / project if ratio is None else ratio
     verdict = 'met' if ratio >= target else 'MISSED'
     ROWS.append((case, baseline, project, ratio, target, verdict, unit, note))
     print(f'{case:<46} {baseline:>11.4g} {project:>11.4g} {unit:<3} {ratio:>8.1f} '
@@ -67,18 +81,26 @@ def bench_rhs(quick):
         number = 2000 if n_links == 10 else 50
         if quick:
             number = max(5, number // 10)
-        project = median_time(lambda: model.accelerations(q, qd, f, params), 7, number)
-        times[n_links] = project
         if n_links == 800:
+            # Paired with N = 400, for the scaling.
+            _, _, scaling = paired(lambda: model.accelerations(q, qd, f, params),
+                                   lambda: model.accelerations(q400, qd400, f400, p400), 7,
+                                   number)
+            times[800] = median_time(lambda: model.accelerations(q, qd, f, params), 7, number)
             continue
         dense_number = number if n_links == 10 else 3
-        baseline = median_time(lambda: accelerations_dense(q, qd, f, params), 7, dense_number)
+        baseline, project, ratio = paired(lambda: accelerations_dense(q, qd, f, params),
+                                          lambda: model.accelerations(q, qd, f, params), 7,
+                                          number, dense_number)
+        times[n_links] = project
+        if n_links == 400:
+            q400, qd400, f400, p400 = q, qd, f, params
         report(f'right-hand side, N = {n_links}', baseline * 1e6, project * 1e6,
-               3 if n_links == 10 else 30, 'us')
-    scaling = times[800] / times[400]
+               3 if n_links == 10 else 30, 'us', ratio=ratio)
     verdict = 'met' if scaling <= 2.5 else 'MISSED'
     print(f'{"time(N = 800) / time(N = 400), project":<46} {times[800] * 1e6:>11.4g} '
           f'{times[400] * 1e6:>11.4g} us  {scaling:>8.2f} {"<= 2.5":>7} {verdict}', flush=True)
+    print('  (ratios: medians of alternating baseline/project runs)')
 
 
 def bench_reproduction(full):
@@ -101,10 +123,8 @@ def bench_reproduction(full):
         simulate_many(params, [make_gait(name) for name in GAIT_NAMES], t_end,
                       perturbation=1e-9)
 
-    repeat = 3
-    report(f'paper reproduction, 3 gaits, t = 0 ... {t_end:g}, ode45',
-           median_time(baseline, repeat),
-           median_time(project, repeat), 5)
+    b, p, ratio = paired(baseline, project, 3)
+    report(f'paper reproduction, 3 gaits, t = 0 ... {t_end:g}, ode45', b, p, 5, ratio=ratio)
 
 
 def bench_batch(full):
@@ -116,14 +136,14 @@ def bench_batch(full):
                  for lag in lags]
     # One-by-one: the same RK4 on single bodies; a sample of bodies, scaled to all of them.
     sample_bodies = 1000 if full else 10
-    one_by_one = median_time(lambda: [simulate(params, g, t_end, method='rk4', perturbation=1e-6)
-                                      for g in gait_list[:sample_bodies]], 1 if full else 3)
-    one_by_one *= n_bodies / sample_bodies
-    batched = median_time(lambda: simulate_batch(params, gait_list, t_end, perturbation=1e-6),
-                          1 if full else 3)
+    scale = n_bodies / sample_bodies
+    one_by_one, batched, ratio = paired(
+        lambda: [simulate(params, g, t_end, method='rk4', perturbation=1e-6)
+                 for g in gait_list[:sample_bodies]],
+        lambda: simulate_batch(params, gait_list, t_end, perturbation=1e-6), 1 if full else 3)
     note = '' if full else f'(t = 0 ... {t_end:g}; one-by-one from {sample_bodies} bodies)'
-    report(f'sweep, {n_bodies} bodies x {600:g} time units, N = 10', one_by_one, batched, 20,
-           note=note)
+    report(f'sweep, {n_bodies} bodies x {600:g} time units, N = 10', one_by_one * scale,
+           batched, 20, note=note, ratio=ratio * scale)
 
 
 def ros_environment(domain_id):

@@ -10,6 +10,8 @@ import math
 
 import numpy as np
 
+from multileg_ros.model import finite_float
+
 __all__ = ['GAIT_NAMES', 'WaveGait', 'make_gait', 'wave_forces', 'wave_fields']
 
 GAIT_NAMES = ('constant', 'direct', 'retrograde')
@@ -68,14 +70,8 @@ class WaveGait:
 
     def __post_init__(self):
         for field_name in ('amplitude', 'offset', 'period', 'phase_lag'):
-            value = getattr(self, field_name)
-            try:
-                value = float(value)
-            except (TypeError, ValueError):
-                raise ValueError(f'{field_name} must be a number, got {value!r}') from None
-            if not math.isfinite(value):
-                raise ValueError(f'{field_name} must be finite, got {value}')
-            object.__setattr__(self, field_name, value)
+            object.__setattr__(self, field_name,
+                               finite_float(field_name, getattr(self, field_name)))
         if self.amplitude < 0.0:
             raise ValueError(f'amplitude must not be negative, got {self.amplitude}')
         if self.period <= 0.0:

@@ -24,6 +24,17 @@ __all__ = [
 ]
 
 
+def finite_float(name, value):
+    """``value`` as a finite float; ``ValueError`` naming ``name`` otherwise."""
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f'{name} must be a number, got {value!r}') from None
+    if not math.isfinite(value):
+        raise ValueError(f'{name} must be finite, got {value}')
+    return value
+
+
 @dataclass(frozen=True)
 class ChainParameters:
     """Physical parameters of the chain (dimensionless; defaults are the paper's Table 1).
@@ -75,13 +86,7 @@ class ChainParameters:
             raise ValueError(f'n_links must be at least 2, got {n_links}')
         object.__setattr__(self, 'n_links', int(n_links))
         for name in self._POSITIVE + self._NON_NEGATIVE:
-            value = getattr(self, name)
-            try:
-                value = float(value)
-            except (TypeError, ValueError):
-                raise ValueError(f'{name} must be a number, got {value!r}') from None
-            if not math.isfinite(value):
-                raise ValueError(f'{name} must be finite, got {value}')
+            value = finite_float(name, getattr(self, name))
             if name in self._POSITIVE and value <= 0.0:
                 raise ValueError(f'{name} must be positive, got {value}')
             if name in self._NON_NEGATIVE and value < 0.0:
