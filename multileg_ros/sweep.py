@@ -24,14 +24,15 @@ from multileg_ros.analysis import largest_late_amplitude
 from multileg_ros.model import ChainParameters
 from multileg_ros.simulation import initial_state, simulate_batch
 
-__all__ = ['AXES', 'parse_axis', 'SweepSpec', 'run_batch', 'run_sweep', 'COLUMNS']
+__all__ = ['AXES', 'parse_axis', 'SweepSpec', 'run_batch', 'run_sweep', 'write_table',
+           'plot_sweep', 'COLUMNS']
 
 GAIT_AXES = ('phase_lag', 'period', 'amplitude')
 BODY_AXES = ('spring_stiffness', 'damper_coefficient', 'drag_across', 'n_links')
 AXES = GAIT_AXES + BODY_AXES
 ALIASES = {'k': 'spring_stiffness', 'd': 'damper_coefficient', 'c_y': 'drag_across',
            'N': 'n_links', 'lag': 'phase_lag'}
-METRIC_COLUMNS = ('leading_exponent', 'late_amplitude', 'late_head_speed', 'mean_power',
+COLUMNS = METRIC_COLUMNS = ('leading_exponent', 'late_amplitude', 'late_head_speed', 'mean_power',
                   'cost_of_transport', 'onset_time', 'growth_rate')
 FLOQUET_STEPS = 200
 
@@ -94,6 +95,11 @@ class SweepSpec:
         for _, values in self.points():
             self.body_of(values)
             self.gait_of(values)
+
+    @classmethod
+    def from_dict(cls, data):
+        """The spec of :meth:`as_dict` (what travels to worker processes)."""
+        return cls(**{**data, 'axes': [tuple(axis) for axis in data['axes']]})
 
     def as_dict(self):
         return {'axes': [[n, list(v)] for n, v in self.axes], 'gait_name': self.gait_name,
@@ -165,8 +171,7 @@ def run_batch(spec_dict, members):
 
     A plain function of plain data, so that process pools and Dask can ship it.
     """
-    spec = SweepSpec(**{**spec_dict, 'axes': [tuple(a) for a in spec_dict['axes']]}) \
-        if isinstance(spec_dict, dict) else spec_dict
+    spec = SweepSpec.from_dict(spec_dict)
     params = spec.body_of(members[0][1])
     gait_list = [spec.gait_of(values) for _, values in members]
     states0 = np.stack([initial_state(params, perturbation=spec.perturbation, seed=spec.seed)
@@ -279,9 +284,6 @@ def _run_on_dask(spec_dict, batches, scheduler, workers, collect):
         client.close()
         if cluster is not None:
             cluster.close()
-
-
-COLUMNS = METRIC_COLUMNS
 
 
 def write_table(path, rows, axis_names):
