@@ -21,7 +21,8 @@ from multileg_ros.gaits import wave_fields, wave_forces
 from multileg_ros.simulation import rk4_step
 
 __all__ = ['FloquetResult', 'periodic_straight_walk', 'floquet_analysis', 'monodromy',
-           'flow_batch', 'symmetry_generators', 'split_symmetries', 'steady_walk_jacobian']
+           'monodromies', 'flow_batch', 'symmetry_generators', 'split_symmetries',
+           'steady_walk_jacobian']
 
 DEFAULT_STEPS_PER_PERIOD = 600
 DIFFERENCE_STEP = 1e-6
@@ -140,6 +141,31 @@ def flow_batch(params, gait_list, states, steps):
     return states
 
 
+def monodromies(params, gait_list, states0, steps=DEFAULT_STEPS_PER_PERIOD,
+                epsilon=DIFFERENCE_STEP):
+    """Jacobians of the one-period flow maps at ``states0[g]`` under ``gait_list[g]``.
+
+    Central differences; every perturbed body of every gait is integrated in one batch.
+
+    Returns
+    -------
+    matrices : ndarray, shape (G, 2 (N+2), 2 (N+2))
+    end_states : ndarray, shape (G, 2 (N+2))
+        The unperturbed states after one period.
+    """
+    states0 = np.asarray(states0, dtype=float)
+    size = states0.shape[1]
+    perturbations = epsilon * np.eye(size)
+    # Per gait: the state itself, then +epsilon and -epsilon along each coordinate.
+    batch = np.concatenate([np.concatenate((s[None, :], s + perturbations, s - perturbations))
+                            for s in states0])
+    group = 2 * size + 1
+    end = flow_batch(params, [g for g in gait_list for _ in range(group)], batch, steps)
+    end = end.reshape(len(states0), group, size)
+    matrices = np.swapaxes(end[:, 1:size + 1] - end[:, size + 1:], 1, 2) / (2.0 * epsilon)
+    return matrices, end[:, 0]
+
+
 def monodromy(params, gait, state0, steps=DEFAULT_STEPS_PER_PERIOD, epsilon=DIFFERENCE_STEP):
     """Jacobian of the one-period flow map at ``state0`` by central differences.
 
@@ -149,12 +175,8 @@ def monodromy(params, gait, state0, steps=DEFAULT_STEPS_PER_PERIOD, epsilon=DIFF
     end_state : ndarray
         The unperturbed state after one period.
     """
-    size = state0.size
-    perturbations = epsilon * np.eye(size)
-    batch = np.concatenate((state0[None, :], state0 + perturbations, state0 - perturbations))
-    end = flow_batch(params, [gait] * len(batch), batch, steps)
-    matrix = (end[1:size + 1] - end[size + 1:]).T / (2.0 * epsilon)
-    return matrix, end[0]
+    matrices, end_states = monodromies(params, [gait], state0[None, :], steps, epsilon)
+    return matrices[0], end_states[0]
 
 
 def _split_symmetries(matrix, generators):

@@ -150,17 +150,9 @@ class SweepSpec:
 def _floquet_exponents(params, gait_list, steps=FLOQUET_STEPS):
     """Leading Floquet exponent of each gait's straight walk, all in one batched flow."""
     states0 = np.stack([floquet.periodic_straight_walk(params, g) for g in gait_list])
-    size = states0.shape[1]
-    epsilon = floquet.DIFFERENCE_STEP
-    perturbations = epsilon * np.eye(size)
-    batch = np.concatenate([np.concatenate((s + perturbations, s - perturbations))
-                            for s in states0])
-    repeated = [g for g in gait_list for _ in range(2 * size)]
-    end = floquet.flow_batch(params, repeated, batch, steps)
+    matrices, _ = floquet.monodromies(params, gait_list, states0, steps)
     exponents = []
-    for b, (gait, state0) in enumerate(zip(gait_list, states0)):
-        block = end[b * 2 * size:(b + 1) * 2 * size]
-        matrix = (block[:size] - block[size:]).T / (2.0 * epsilon)
+    for gait, state0, matrix in zip(gait_list, states0, matrices):
         _, multipliers = floquet.split_symmetries(matrix, state0, params)
         exponents.append(float(np.log(np.abs(multipliers[0])) / gait.period))
     return exponents
