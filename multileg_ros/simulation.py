@@ -173,6 +173,13 @@ class SimulationResult:
         return plotting.plot_joint_angles(self, axes=axes)
 
 
+def _require_positive(**values):
+    """Raise ``ValueError`` naming the first value that is not positive and finite."""
+    for name, value in values.items():
+        if not (math.isfinite(value) and value > 0.0):
+            raise ValueError(f'{name} must be positive and finite, got {value}')
+
+
 def _sample_times(t_end, output_interval):
     n_samples = int(math.floor(t_end / output_interval + 1e-9)) + 1
     return np.arange(n_samples) * output_interval
@@ -215,10 +222,7 @@ def simulate(params, gait, t_end, method='RK45', rtol=1e-3, atol=1e-6, step=0.01
     RuntimeError
         When the integrator fails or the state becomes non-finite.
     """
-    if not (math.isfinite(t_end) and t_end > 0.0):
-        raise ValueError(f't_end must be positive and finite, got {t_end}')
-    if not (math.isfinite(output_interval) and output_interval > 0.0):
-        raise ValueError(f'output_interval must be positive, got {output_interval}')
+    _require_positive(t_end=t_end, output_interval=output_interval)
     n_links = params.n_links
     if state0 is None:
         state0 = initial_state(params, initial_angle, perturbation, seed)
@@ -237,9 +241,7 @@ def simulate(params, gait, t_end, method='RK45', rtol=1e-3, atol=1e-6, step=0.01
     settings = {'method': method, 'initial_angle': initial_angle,
                 'perturbation': perturbation, 'seed': seed, 'hold_interval': hold_interval}
     if method == 'RK45':
-        for name, value in (('rtol', rtol), ('atol', atol)):
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f'{name} must be positive, got {value}')
+        _require_positive(rtol=rtol, atol=atol)
         settings.update(rtol=rtol, atol=atol)
         states = _integrate_adaptive(params, forces_at, state0, time, rtol, atol, progress)
     elif method == 'rk4':
@@ -432,11 +434,7 @@ def simulate_many(params, gaits, t_end, rtol=1e-3, atol=1e-6, output_interval=0.
     """
     from multileg_ros import dopri
     from multileg_ros.gaits import wave_fields, wave_forces
-    for name, value in (('rtol', rtol), ('atol', atol), ('t_end', t_end)):
-        if not (math.isfinite(value) and value > 0.0):
-            raise ValueError(f'{name} must be positive, got {value}')
-    if not (math.isfinite(output_interval) and output_interval > 0.0):
-        raise ValueError(f'output_interval must be positive, got {output_interval}')
+    _require_positive(rtol=rtol, atol=atol, t_end=t_end, output_interval=output_interval)
     n_links = params.n_links
     fields = wave_fields(gaits)
     state0 = initial_state(params, initial_angle, perturbation, seed)
