@@ -42,10 +42,10 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'multileg = multileg_ros.cli:main',
-            'sim_node = multileg_ros.sim_node:main',
-            'gait_node = multileg_ros.gait_node:main',
-            'bag_recorder = multileg_ros.bag_recorder:main',
+            'multileg = multileg_ros.cli.main:main',
+            'sim_node = multileg_ros.ros.sim_node:main',
+            'gait_node = multileg_ros.ros.gait_node:main',
+            'bag_recorder = multileg_ros.ros.bag_recorder:main',
         ],
     },
 )

@@ -6,7 +6,7 @@ Run from the repository with the project's environment:
 
 Every ratio is baseline time / project time, both measured in this process, the median of
 several repetitions.  The baseline is the paper's equation (1) as written: build H and the
-other matrices, then ``numpy.linalg.solve`` (``multileg_ros.dense``).  Long cases are
+other matrices, then ``numpy.linalg.solve`` (``multileg_ros.core.dense``).  Long cases are
 measured on a shorter horizon and the ratio reported (per-step costs do not depend on it);
 ``--full`` runs them at the stated size.
 """
@@ -25,11 +25,11 @@ import numpy as np
 import scipy
 from scipy.integrate import solve_ivp
 
-from multileg_ros import model
-from multileg_ros.dense import accelerations_dense
-from multileg_ros.gaits import GAIT_NAMES, make_gait
-from multileg_ros.model import ChainParameters
-from multileg_ros.simulation import initial_state, simulate, simulate_batch, simulate_many
+from multileg_ros.core import model
+from multileg_ros.core.dense import accelerations_dense
+from multileg_ros.core.gaits import GAIT_NAMES, make_gait
+from multileg_ros.core.model import ChainParameters
+from multileg_ros.core.simulation import initial_state, simulate, simulate_batch, simulate_many
 
 ROWS = []
 
@@ -187,7 +187,7 @@ def bench_publish_jitter(seconds):
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from geometry_msgs.msg import PoseStamped, TwistStamped
     from sensor_msgs.msg import JointState
-    from multileg_ros.node_main import make_executor
+    from multileg_ros.ros.node_main import make_executor
     env = ros_environment(91)
     bin_dir = Path(sys.executable).parent
     sim = subprocess.Popen([str(bin_dir / 'sim_node'), '--ros-args', '-p',

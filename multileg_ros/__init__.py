@@ -1,8 +1,9 @@
 """Springy multi-link body of multi-legged walkers: simulation core, ROS 2 nodes, analysis.
 
-The core modules (``model``, ``dense``, ``gaits``, ``simulation``, ``analysis``, ``floquet``,
-``sweep``, ``bags``) need numpy and scipy only; the nodes (``sim_node``, ``gait_node``,
-``bag_recorder``) need rclpy.
+- :mod:`multileg_ros.core`: the pure core (numpy, scipy, numba; never rclpy);
+- :mod:`multileg_ros.ros`: the nodes (``sim_node``, ``gait_node``, ``bag_recorder``), message
+  conversion, parameters and bag reading;
+- :mod:`multileg_ros.cli`: the ``multileg`` command.
 """
 
 __version__ = '0.1.0'

@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from multileg_ros.processes import parameter_arguments, ros_environment
+from multileg_ros.cli.processes import parameter_arguments, ros_environment
 
 BIN = Path(sys.executable).parent
 _domain_counter = itertools.count()

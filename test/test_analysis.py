@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from multileg_ros import analysis
+from multileg_ros.core import analysis
 
 
 def test_growth_rate_of_a_growing_oscillation():

@@ -15,11 +15,12 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from multileg_ros import analysis, conversions
-from multileg_ros.bags import read_run
-from multileg_ros.gaits import make_gait
-from multileg_ros.model import ChainParameters
-from multileg_ros.simulation import simulate
+from multileg_ros.core import analysis
+from multileg_ros.ros import conversions
+from multileg_ros.ros.bags import read_run
+from multileg_ros.core.gaits import make_gait
+from multileg_ros.core.model import ChainParameters
+from multileg_ros.core.simulation import simulate
 from ros_helpers import BIN, start_console_script, stop
 
 TYPESTORE = get_typestore(Stores.ROS2_KILTED)

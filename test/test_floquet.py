@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from multileg_ros import floquet, model
-from multileg_ros.gaits import make_gait
-from multileg_ros.model import ChainParameters
-from multileg_ros.simulation import simulate
+from multileg_ros.core import floquet, model
+from multileg_ros.core.gaits import make_gait
+from multileg_ros.core.model import ChainParameters
+from multileg_ros.core.simulation import simulate
 
 
 def test_constant_gait_reduces_to_linearised_eigenvalues():

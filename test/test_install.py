@@ -35,7 +35,7 @@ def test_colcon_install_tree_runs(tmp_path):
     env = dict(os.environ, AMENT_PREFIX_PATH=str(prefix), PYTHONPATH=str(site),
                ROS_DOMAIN_ID=str(fresh_domain_id()))
     found = subprocess.run(
-        [sys.executable, '-c', 'from multileg_ros import node_parameters as p;'
+        [sys.executable, '-c', 'from multileg_ros.ros import node_parameters as p;'
          'print(p.config_file("sim_node")); print(p.__file__)'],
         cwd=tmp_path, env=env, capture_output=True, text=True, check=True).stdout.split()
     assert found[0] == str(share / 'config' / 'sim_node.yaml')

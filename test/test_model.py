@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 
 import lagrangian_reference
-from multileg_ros import model
-from multileg_ros.dense import accelerations_dense
-from multileg_ros.gaits import WaveGait, make_gait
-from multileg_ros.model import ChainParameters
-from multileg_ros.simulation import initial_state, simulate, split_state
+from multileg_ros.core import model
+from multileg_ros.core.dense import accelerations_dense
+from multileg_ros.core.gaits import WaveGait, make_gait
+from multileg_ros.core.model import ChainParameters
+from multileg_ros.core.simulation import initial_state, simulate, split_state
 
 
 def random_state(rng, params, angle_scale=1.0):
@@ -160,7 +160,7 @@ def test_rk4_hold_matches_continuous_when_forces_are_constant():
 
 def test_batched_dormand_prince_is_solve_ivp_per_body():
     """Each body of simulate_many takes the steps solve_ivp's RK45 would take alone."""
-    from multileg_ros.simulation import simulate_many
+    from multileg_ros.core.simulation import simulate_many
     params = ChainParameters()
     gait_list = [make_gait(name) for name in ('constant', 'direct', 'retrograde')]
     for rtol, atol, tolerance in ((1e-10, 1e-12, 1e-10), (1e-3, 1e-6, 1e-6)):

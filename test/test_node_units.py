@@ -9,9 +9,9 @@ from rclpy.context import Context
 from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 
-from multileg_ros import conversions
-from multileg_ros.gait_node import GaitNode
-from multileg_ros.sim_node import SimNode
+from multileg_ros.ros import conversions
+from multileg_ros.ros.gait_node import GaitNode
+from multileg_ros.ros.sim_node import SimNode
 from ros_helpers import fresh_domain_id
 
 

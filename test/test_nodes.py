@@ -10,10 +10,10 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
-from multileg_ros import conversions
-from multileg_ros.gaits import make_gait
-from multileg_ros.model import ChainParameters
-from multileg_ros.simulation import simulate
+from multileg_ros.ros import conversions
+from multileg_ros.core.gaits import make_gait
+from multileg_ros.core.model import ChainParameters
+from multileg_ros.core.simulation import simulate
 from ros_helpers import start_console_script, stop
 
 DEEP = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)

@@ -6,9 +6,9 @@ import sys
 
 import pytest
 
-from multileg_ros.gaits import GAIT_NAMES, WaveGait, make_gait
-from multileg_ros.model import ChainParameters
-from multileg_ros.simulation import initial_state, simulate
+from multileg_ros.core.gaits import GAIT_NAMES, WaveGait, make_gait
+from multileg_ros.core.model import ChainParameters
+from multileg_ros.core.simulation import initial_state, simulate
 
 
 @pytest.mark.parametrize('name, value', [
@@ -85,11 +85,14 @@ def test_simulate_refuses_bad_settings(kwargs, word):
 
 
 def test_core_does_not_import_rclpy():
-    code = ('import sys\n'
-            'import multileg_ros.model, multileg_ros.dense, multileg_ros.gaits\n'
-            'import multileg_ros.simulation, multileg_ros.analysis, multileg_ros.cli\n'
-            'print(sorted(m for m in sys.modules if m.split(".")[0] in '
-            '("rclpy", "matplotlib")))\n')
+    """Every module of the core subpackage, and the command line, load without rclpy."""
+    code = ('import importlib, pkgutil, sys\n'
+            'import multileg_ros.core, multileg_ros.cli.main\n'
+            'for info in pkgutil.iter_modules(multileg_ros.core.__path__):\n'
+            '    importlib.import_module("multileg_ros.core." + info.name)\n'
+            'print(len(list(pkgutil.iter_modules(multileg_ros.core.__path__))), '
+            'sorted(m for m in sys.modules if m.split(".")[0] in ("rclpy", "matplotlib")))\n')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          check=True).stdout
-    assert out.strip() == '[]'
+    count, imported = out.strip().split(' ', 1)
+    assert int(count) >= 9 and imported == '[]'

@@ -7,12 +7,12 @@ import subprocess
 import numpy as np
 import pytest
 
-from multileg_ros import sweep
-from multileg_ros.analysis import largest_late_amplitude
-from multileg_ros.floquet import floquet_analysis
-from multileg_ros.gaits import make_gait
-from multileg_ros.model import ChainParameters
-from multileg_ros.simulation import simulate, simulate_batch
+from multileg_ros.core import sweep
+from multileg_ros.core.analysis import largest_late_amplitude
+from multileg_ros.core.floquet import floquet_analysis
+from multileg_ros.core.gaits import make_gait
+from multileg_ros.core.model import ChainParameters
+from multileg_ros.core.simulation import simulate, simulate_batch
 from ros_helpers import BIN
 
 SMALL = dict(t_end=30.0, output_interval=0.1, perturbation=1e-3)
@@ -43,7 +43,7 @@ def test_sweep_rows_agree_with_single_runs(tmp_path):
     row = next(r for r in rows if r['phase_lag'] > 0 and r['spring_stiffness'] == 1.0)
     single = simulate(ChainParameters(), make_gait('direct'), 30.0, method='rk4',
                       output_interval=0.1, perturbation=1e-3)
-    from multileg_ros.analysis import result_metrics
+    from multileg_ros.core.analysis import result_metrics
     expected = result_metrics(single)
     assert row['late_amplitude'] == pytest.approx(largest_late_amplitude(expected), abs=1e-12)
     assert row['late_head_speed'] == pytest.approx(expected['late_head_speed'], abs=1e-12)

@@ -2,7 +2,10 @@
 
 import sys
 
-from multileg_ros import gaits, processes
+from multileg_ros.cli import processes
+from multileg_ros.cli.common import non_negative_float
+from multileg_ros.core import gaits
+
 
 
 def sim_and_gait(gait, duration, real_time_factor, lock_step, n_links, perturbation,
@@ -19,9 +22,9 @@ def sim_and_gait(gait, duration, real_time_factor, lock_step, n_links, perturbat
                        'use_sim_time': follows_sim_time}
     if 'integration_step' in sim_parameters:
         gait_parameters['publish_rate'] = 1.0 / sim_parameters['integration_step']
-    sim = processes.NodeProcess('multileg_ros.sim_node', sim_parameters, env=env,
+    sim = processes.NodeProcess('multileg_ros.ros.sim_node', sim_parameters, env=env,
                                 stdout=stdout, stderr=stderr)
-    gait_node = processes.NodeProcess('multileg_ros.gait_node', gait_parameters, env=env,
+    gait_node = processes.NodeProcess('multileg_ros.ros.gait_node', gait_parameters, env=env,
                                       stdout=stdout, stderr=stderr)
     return sim, gait_node
 
@@ -42,18 +45,17 @@ def cmd_run(args):
     return status
 
 
-def register(commands, parser_helpers):
-    positive, non_negative = parser_helpers
+def register(commands):
     run = commands.add_parser('run', help='run sim_node and gait_node together')
     run.add_argument('--gait', choices=gaits.GAIT_NAMES, default='constant')
-    run.add_argument('--duration', type=non_negative, default=0.0,
+    run.add_argument('--duration', type=non_negative_float, default=0.0,
                      help='simulated seconds, then stop (0: until Ctrl-C)')
-    run.add_argument('--real-time-factor', type=non_negative, default=1.0,
+    run.add_argument('--real-time-factor', type=non_negative_float, default=1.0,
                      help='1: wall clock, k: k times faster, 0: as fast as possible')
     run.add_argument('--lock-step', action='store_true',
                      help='deterministic: the simulator waits for each command')
     run.add_argument('--n-links', type=int, default=10)
-    run.add_argument('--perturbation', type=non_negative, default=1e-9)
+    run.add_argument('--perturbation', type=non_negative_float, default=1e-9)
     run.add_argument('--domain-id', type=int, default=None,
                      help='ROS_DOMAIN_ID for both nodes (default: inherited)')
     run.set_defaults(handler=cmd_run)

@@ -7,9 +7,10 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
-from multileg_ros import conversions, gaits, node_parameters
-from multileg_ros.node_main import run_node, STEADY_CLOCK
-from multileg_ros.node_parameters import ParameterSpec
+from multileg_ros.ros import conversions, node_parameters
+from multileg_ros.core import gaits
+from multileg_ros.ros.node_main import run_node, STEADY_CLOCK
+from multileg_ros.ros.node_parameters import ParameterSpec
 
 NODE_NAME = 'gait_node'
 COMMAND_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)

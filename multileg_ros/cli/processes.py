@@ -44,7 +44,7 @@ class NodeProcess:
     Parameters
     ----------
     module : str
-        Module with the node's ``main()``, e.g. ``multileg_ros.sim_node``.
+        Module with the node's ``main()``, e.g. ``multileg_ros.ros.sim_node``.
     parameters : dict
         ROS parameters passed as ``-p name:=value``.
     extra_args : list of str

@@ -4,7 +4,7 @@
 = J_qx^T C_theta f + J_qy^T S_theta f``.
 
 This is O(N^3) per evaluation and serves as the reference formulation (and for linear
-analysis, where the matrices themselves are wanted).  :func:`multileg_ros.model.accelerations`
+analysis, where the matrices themselves are wanted).  :func:`multileg_ros.core.model.accelerations`
 is the fast path.
 """
 
@@ -19,7 +19,7 @@ def equation_of_motion_matrices(q, qd, params):
     Parameters
     ----------
     q, qd : array_like, shape (N+2,)
-    params : multileg_ros.model.ChainParameters
+    params : multileg_ros.core.model.ChainParameters
 
     Returns
     -------
@@ -69,7 +69,7 @@ def accelerations_dense(q, qd, forces, params):
     ----------
     q, qd : array_like, shape (N+2,)
     forces : array_like, shape (N,)
-    params : multileg_ros.model.ChainParameters
+    params : multileg_ros.core.model.ChainParameters
 
     Returns
     -------

@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from multileg_ros import analysis, model
-from multileg_ros.model import ChainParameters
+from multileg_ros.core import analysis, model
+from multileg_ros.core.model import ChainParameters
 
 __all__ = ['BagError', 'RecordedRun', 'read_run', 'TOPIC_TYPES', 'LABEL_KEY']
 
@@ -69,7 +69,7 @@ class RecordedRun:
         return model.power_balance(self.q, self.qd, self.forces, params)['forcing']
 
     def metrics(self, params=None, threshold=analysis.DEFAULT_ONSET_THRESHOLD):
-        """The same metrics as an offline run (:func:`multileg_ros.analysis.run_metrics`)."""
+        """The same metrics as an offline run (:func:`multileg_ros.core.analysis.run_metrics`)."""
         params = params or ChainParameters(n_links=self.q.shape[1] - 2)
         return analysis.run_metrics(self.time, self.joint_angles, self.head_speed,
                                     self.forcing_power(params), threshold)

@@ -3,12 +3,15 @@
 import sys
 import time
 
-from multileg_ros import gaits
+from multileg_ros.cli.common import (add_gait_arguments, add_model_arguments, gait_from_args,
+                                     model_from_args, non_negative_float, positive_float,
+                                     prepare_out_dir, UsageError, write_json)
+from multileg_ros.core import gaits
+
 
 
 def cmd_floquet(args):
-    from multileg_ros.cli import UsageError, gait_from_args, model_from_args, write_json
-    from multileg_ros.floquet import floquet_analysis
+    from multileg_ros.core.floquet import floquet_analysis
     params = model_from_args(args)
     gait = gait_from_args(args.gait, args)
     if args.lag is not None:
@@ -32,8 +35,7 @@ def cmd_floquet(args):
 
 
 def cmd_sweep(args):
-    from multileg_ros.cli import UsageError, _prepare_out_dir
-    from multileg_ros import sweep
+    from multileg_ros.core import sweep
     try:
         axes = [sweep.parse_axis(text) for text in args.axis]
         spec = sweep.SweepSpec(axes, args.gait, args.t_end, args.step, args.output_interval,
@@ -49,7 +51,7 @@ def cmd_sweep(args):
         except ImportError:
             raise UsageError("the dask engine needs dask.distributed: pip install "
                              "'multileg_ros[dask]'") from None
-    out_dir = _prepare_out_dir(args.out)
+    out_dir = prepare_out_dir(args.out)
     started = time.monotonic()
 
     def progress(done, total):
@@ -68,9 +70,7 @@ def cmd_sweep(args):
     return 0
 
 
-def register(commands, parser_helpers):
-    from multileg_ros.cli import add_gait_arguments, add_model_arguments
-    positive, non_negative = parser_helpers
+def register(commands):
 
     floquet = commands.add_parser('floquet', help='stability of the straight walk')
     floquet.add_argument('--gait', choices=gaits.GAIT_NAMES, required=True)
@@ -91,10 +91,10 @@ def register(commands, parser_helpers):
     sweep.add_argument('--out', required=True, help='output directory (resumable)')
     sweep.add_argument('--gait', choices=gaits.GAIT_NAMES, default='direct',
                        help='base gait (a phase_lag axis sets the lag and its sign)')
-    sweep.add_argument('--t-end', type=positive, default=600.0)
-    sweep.add_argument('--step', type=positive, default=0.01, help='RK4 step')
-    sweep.add_argument('--output-interval', type=positive, default=0.1)
-    sweep.add_argument('--perturbation', type=non_negative, default=1e-6)
+    sweep.add_argument('--t-end', type=positive_float, default=600.0)
+    sweep.add_argument('--step', type=positive_float, default=0.01, help='RK4 step')
+    sweep.add_argument('--output-interval', type=positive_float, default=0.1)
+    sweep.add_argument('--perturbation', type=non_negative_float, default=1e-6)
     sweep.add_argument('--seed', type=int, default=0)
     sweep.add_argument('--engine', choices=('processes', 'dask', 'serial'),
                        default='processes')

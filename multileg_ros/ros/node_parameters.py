@@ -84,7 +84,7 @@ def config_file(node_name):
     except ImportError:
         pass
     candidates.append(Path(sys.prefix) / 'share' / PACKAGE / 'config')
-    candidates.append(Path(__file__).resolve().parent.parent / 'config')
+    candidates.append(Path(__file__).resolve().parents[2] / 'config')
     override = os.environ.get('MULTILEG_ROS_CONFIG_DIR')
     if override:
         candidates.insert(0, Path(override))

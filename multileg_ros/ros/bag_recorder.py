@@ -18,10 +18,10 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.errors import WriterError
 from rosbags.typesys import Stores, get_typestore
 
-from multileg_ros import node_parameters
-from multileg_ros.bags import LABEL_KEY
-from multileg_ros.node_main import run_node, STEADY_CLOCK
-from multileg_ros.node_parameters import ParameterSpec
+from multileg_ros.ros import node_parameters
+from multileg_ros.ros.bags import LABEL_KEY
+from multileg_ros.ros.node_main import run_node, STEADY_CLOCK
+from multileg_ros.ros.node_parameters import ParameterSpec
 
 NODE_NAME = 'bag_recorder'
 STORAGE = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}

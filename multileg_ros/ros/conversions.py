@@ -14,7 +14,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA, Float64MultiArray, MultiArrayDimension
 from visualization_msgs.msg import Marker, MarkerArray
 
-from multileg_ros.simulator import validate_forces
+from multileg_ros.core.simulator import validate_forces
 
 WORLD_FRAME = 'odom'
 NANOSECONDS = 1_000_000_000

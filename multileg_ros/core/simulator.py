@@ -8,8 +8,8 @@ import math
 
 import numpy as np
 
-from multileg_ros import model
-from multileg_ros.simulation import PAPER_INITIAL_ANGLE, RK4Stepper, initial_state, split_state
+from multileg_ros.core import model
+from multileg_ros.core.simulation import PAPER_INITIAL_ANGLE, RK4Stepper, initial_state, split_state
 
 __all__ = ['ChainSimulator', 'validate_forces']
 
@@ -36,11 +36,11 @@ class ChainSimulator:
 
     Parameters
     ----------
-    params : multileg_ros.model.ChainParameters
+    params : multileg_ros.core.model.ChainParameters
     step : float
         Integration step; it must be a whole number of nanoseconds.
     initial_angle, perturbation, seed
-        Initial state, as in :func:`multileg_ros.simulation.initial_state`.
+        Initial state, as in :func:`multileg_ros.core.simulation.initial_state`.
     """
 
     def __init__(self, params, step, initial_angle=PAPER_INITIAL_ANGLE, perturbation=0.0,

@@ -13,11 +13,11 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import MarkerArray
 
-from multileg_ros import conversions, node_parameters
-from multileg_ros.model import ChainParameters
-from multileg_ros.node_main import run_node, STEADY_CLOCK
-from multileg_ros.node_parameters import ParameterSpec
-from multileg_ros.simulator import ChainSimulator
+from multileg_ros.ros import conversions, node_parameters
+from multileg_ros.core.model import ChainParameters
+from multileg_ros.ros.node_main import run_node, STEADY_CLOCK
+from multileg_ros.ros.node_parameters import ParameterSpec
+from multileg_ros.core.simulator import ChainSimulator
 
 NODE_NAME = 'sim_node'
 # Transient-local: a recorder whose reader matches a moment late still gets the first states.

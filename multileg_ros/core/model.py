@@ -8,7 +8,7 @@ characteristic scales), so the paper's Table 1 is the default.
 The accelerations are computed by a Newton-Euler pass in which the joint constraint forces
 solve a symmetric positive-definite block-tridiagonal system, O(N) per body.  Leading array
 dimensions are batch dimensions: many bodies with the same parameters are evaluated in one
-call.  :mod:`multileg_ros.dense` keeps the paper's matrix form of equation (1) for reference.
+call.  :mod:`multileg_ros.core.dense` keeps the paper's matrix form of equation (1) for reference.
 """
 
 from dataclasses import dataclass, fields

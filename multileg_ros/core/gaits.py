@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from multileg_ros.model import finite_float
+from multileg_ros.core.model import finite_float
 
 __all__ = ['GAIT_NAMES', 'WaveGait', 'make_gait', 'wave_forces', 'wave_fields']
 

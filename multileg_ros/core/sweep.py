@@ -1,7 +1,7 @@
 """Parameter studies: a grid over gait and body parameters, run in batches, resumable.
 
 Points that share a body (all body parameters equal) are integrated together as one batch
-(:func:`multileg_ros.simulation.simulate_batch`), and their Floquet exponents come from one
+(:func:`multileg_ros.core.simulation.simulate_batch`), and their Floquet exponents come from one
 batched monodromy computation.  Batches are independent tasks: run here on all cores
 (processes) or on a Dask cluster.  Every finished point is appended to ``points.jsonl`` in
 the output directory, so an interrupted sweep started again skips what is done.
@@ -19,10 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
-from multileg_ros import floquet, gaits
-from multileg_ros.analysis import largest_late_amplitude
-from multileg_ros.model import ChainParameters
-from multileg_ros.simulation import initial_state, simulate_batch
+from multileg_ros.core import floquet, gaits
+from multileg_ros.core.analysis import largest_late_amplitude
+from multileg_ros.core.model import ChainParameters
+from multileg_ros.core.simulation import initial_state, simulate_batch
 
 __all__ = ['AXES', 'parse_axis', 'SweepSpec', 'run_batch', 'run_sweep', 'write_table',
            'plot_sweep', 'COLUMNS']

@@ -7,15 +7,18 @@ import sys
 import threading
 import time
 
-from multileg_ros import analysis, gaits, processes
-from multileg_ros.cli_ros import sim_and_gait
+from multileg_ros.cli import processes
+from multileg_ros.cli.common import (non_negative_float, positive_float, prepare_out_dir,
+                                     print_metrics_table, report_claims, UsageError,
+                                     write_json)
+from multileg_ros.cli.ros import sim_and_gait
+from multileg_ros.core import analysis, gaits
 
 DEMO_STEP = 0.01
 
 
 def _read_runs(paths):
-    from multileg_ros.bags import BagError, read_run
-    from multileg_ros.cli import UsageError
+    from multileg_ros.ros.bags import BagError, read_run
     runs = []
     for path in paths:
         try:
@@ -36,8 +39,7 @@ def _unique_labels(runs):
 
 
 def _model_params(args, n_links):
-    from multileg_ros.cli import UsageError
-    from multileg_ros.model import ChainParameters
+    from multileg_ros.core.model import ChainParameters
     try:
         return ChainParameters(n_links=n_links, link_length=args.link_length)
     except ValueError as error:
@@ -51,7 +53,6 @@ def metrics_of_bags(paths, args):
 
 
 def cmd_analyze(args):
-    from multileg_ros.cli import print_metrics_table, write_json
     metrics, _ = metrics_of_bags(args.bags, args)
     print_metrics_table(metrics)
     if args.json:
@@ -61,9 +62,8 @@ def cmd_analyze(args):
 
 
 def cmd_plot(args):
-    from multileg_ros.cli import _prepare_out_dir
-    from multileg_ros.plotting import RunSeries, save_figures
-    out_dir = _prepare_out_dir(args.out)
+    from multileg_ros.core.plotting import RunSeries, save_figures
+    out_dir = prepare_out_dir(args.out)
     runs = _unique_labels(_read_runs(args.bags))
     series = [RunSeries(label, run.time, run.joint_angles, run.head_speed)
               for label, run in runs.items()]
@@ -87,7 +87,7 @@ class _GaitRun:
         env = processes.ros_environment(self.domain_id)
         with open(self.log_path, 'w') as log:
             recorder = processes.NodeProcess(
-                'multileg_ros.bag_recorder',
+                'multileg_ros.ros.bag_recorder',
                 {'output': str(self.bag), 'label': self.gait, 'use_sim_time': True},
                 env=env, stdout=log, stderr=subprocess.STDOUT)
             steps = args.steps_per_command
@@ -126,10 +126,8 @@ class _GaitRun:
 
 
 def cmd_demo(args):
-    from multileg_ros.cli import (UsageError, _prepare_out_dir, print_metrics_table,
-                                  report_claims, write_json)
-    from multileg_ros.plotting import RunSeries, save_figures
-    out_dir = _prepare_out_dir(args.out)
+    from multileg_ros.core.plotting import RunSeries, save_figures
+    out_dir = prepare_out_dir(args.out)
     existing = [str(out_dir / g) for g in gaits.GAIT_NAMES if (out_dir / g).exists()]
     if existing:
         raise UsageError(f'{", ".join(existing)} exist already; choose another --out')
@@ -159,13 +157,12 @@ def cmd_demo(args):
     return 0
 
 
-def register(commands, parser_helpers):
-    positive, non_negative = parser_helpers
+def register(commands):
 
     def add_analysis_options(parser):
-        parser.add_argument('--threshold', type=positive,
+        parser.add_argument('--threshold', type=positive_float,
                             default=analysis.DEFAULT_ONSET_THRESHOLD, help='onset threshold [rad]')
-        parser.add_argument('--link-length', type=positive, default=1.0,
+        parser.add_argument('--link-length', type=positive_float, default=1.0,
                             help='link length of the recorded body (for the power)')
 
     analyze = commands.add_parser('analyze', help='metrics of recorded bags')
@@ -183,8 +180,8 @@ def register(commands, parser_helpers):
     demo = commands.add_parser('demo', help='record the three gaits from ROS nodes and '
                                             'reproduce the paper from the bags')
     demo.add_argument('--out', required=True, help='output directory')
-    demo.add_argument('--t-end', type=positive, default=600.0)
-    demo.add_argument('--perturbation', type=non_negative, default=1e-9)
+    demo.add_argument('--t-end', type=positive_float, default=600.0)
+    demo.add_argument('--perturbation', type=non_negative_float, default=1e-9)
     demo.add_argument('--seed', type=int, default=0)
     demo.add_argument('--n-links', type=int, default=10)
     demo.add_argument('--steps-per-command', type=int, default=5,

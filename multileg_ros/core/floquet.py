@@ -17,8 +17,8 @@ import math
 
 import numpy as np
 
-from multileg_ros.gaits import wave_fields, wave_forces
-from multileg_ros.simulation import rk4_step
+from multileg_ros.core.gaits import wave_fields, wave_forces
+from multileg_ros.core.simulation import rk4_step
 
 __all__ = ['FloquetResult', 'periodic_straight_walk', 'floquet_analysis', 'monodromy',
            'monodromies', 'flow_batch', 'symmetry_generators', 'split_symmetries',
@@ -209,8 +209,8 @@ def floquet_analysis(params, gait, steps_per_period=DEFAULT_STEPS_PER_PERIOD,
 
     Parameters
     ----------
-    params : multileg_ros.model.ChainParameters
-    gait : multileg_ros.gaits.WaveGait
+    params : multileg_ros.core.model.ChainParameters
+    gait : multileg_ros.core.gaits.WaveGait
     steps_per_period : int
         RK4 steps over one forcing period.
     check_convergence : bool
@@ -245,7 +245,7 @@ def steady_walk_jacobian(params, forces, epsilon=DIFFERENCE_STEP):
     state : ndarray
         The steady walk (heading 0).
     """
-    from multileg_ros import model
+    from multileg_ros.core import model
     forces = np.broadcast_to(np.asarray(forces, dtype=float), (params.n_links,))
     n_coordinates = params.n_links + 2
     state = np.zeros(2 * n_coordinates)

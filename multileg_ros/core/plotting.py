@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from multileg_ros.analysis import reported_joints
+from multileg_ros.core.analysis import reported_joints
 
 __all__ = ['RunSeries', 'save_figures', 'plot_joint_angles', 'PANEL_LETTERS']
 

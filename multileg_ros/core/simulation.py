@@ -11,7 +11,7 @@ import math
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from multileg_ros import model
+from multileg_ros.core import model
 
 __all__ = ['initial_state', 'rk4_step', 'RK4Stepper', 'simulate_batch', 'BatchResult',
            'SimulationResult', 'simulate', 'simulate_many', 'split_state',
@@ -25,7 +25,7 @@ def initial_state(params, initial_angle=PAPER_INITIAL_ANGLE, perturbation=0.0, s
 
     Parameters
     ----------
-    params : multileg_ros.model.ChainParameters
+    params : multileg_ros.core.model.ChainParameters
     initial_angle : float
         Yaw of every link [rad]; the paper uses 0.01.
     perturbation : float
@@ -75,7 +75,7 @@ class RK4Stepper:
 
     Parameters
     ----------
-    params : multileg_ros.model.ChainParameters
+    params : multileg_ros.core.model.ChainParameters
     step : float
         Time step (> 0).
 
@@ -133,7 +133,7 @@ class SimulationResult:
     q, qd : ndarray, shape (T, N+2)
     forces : ndarray, shape (T, N)
         Leg forces applied at each sample.
-    params : multileg_ros.model.ChainParameters
+    params : multileg_ros.core.model.ChainParameters
     gait_name : str
     settings : dict
         Integrator and initial-state settings of the run.
@@ -169,7 +169,7 @@ class SimulationResult:
 
     def plot(self, axes=None):
         """Plot the joint angles phi_1, phi_mid, phi_{N-1} (imports matplotlib lazily)."""
-        from multileg_ros import plotting
+        from multileg_ros.core import plotting
         return plotting.plot_joint_angles(self, axes=axes)
 
 
@@ -192,8 +192,8 @@ def simulate(params, gait, t_end, method='RK45', rtol=1e-3, atol=1e-6, step=0.01
 
     Parameters
     ----------
-    params : multileg_ros.model.ChainParameters
-    gait : multileg_ros.gaits.WaveGait
+    params : multileg_ros.core.model.ChainParameters
+    gait : multileg_ros.core.gaits.WaveGait
         Any object with ``forces(time, n_links)``.
     t_end : float
         End time (> 0).
@@ -346,8 +346,8 @@ class BatchResult:
     final_state: np.ndarray
 
     def metrics(self, body, threshold=None):
-        """The metrics of body ``body`` (:func:`multileg_ros.analysis.run_metrics`)."""
-        from multileg_ros import analysis
+        """The metrics of body ``body`` (:func:`multileg_ros.core.analysis.run_metrics`)."""
+        from multileg_ros.core import analysis
         threshold = analysis.DEFAULT_ONSET_THRESHOLD if threshold is None else threshold
         return analysis.run_metrics(self.time, self.joint_angles[:, body],
                                     self.head_speed[:, body], self.forcing_power[:, body],
@@ -360,9 +360,9 @@ def simulate_batch(params, gaits, t_end, step=0.01, output_interval=0.05, states
 
     Parameters
     ----------
-    params : multileg_ros.model.ChainParameters
+    params : multileg_ros.core.model.ChainParameters
         Shared by all bodies.
-    gaits : sequence of multileg_ros.gaits.WaveGait
+    gaits : sequence of multileg_ros.core.gaits.WaveGait
         One per body; forces follow each gait continuously (evaluated at the RK4 stages).
     t_end, step, output_interval : float
         As in :func:`simulate` with ``method='rk4'``.
@@ -373,7 +373,7 @@ def simulate_batch(params, gaits, t_end, step=0.01, output_interval=0.05, states
     -------
     BatchResult
     """
-    from multileg_ros.gaits import wave_fields, wave_forces
+    from multileg_ros.core.gaits import wave_fields, wave_forces
     n_bodies = len(gaits)
     n_links = params.n_links
     if states0 is None:
@@ -432,8 +432,8 @@ def simulate_many(params, gaits, t_end, rtol=1e-3, atol=1e-6, output_interval=0.
     list of SimulationResult
         One per gait, in order.
     """
-    from multileg_ros import dopri
-    from multileg_ros.gaits import wave_fields, wave_forces
+    from multileg_ros.core import dopri
+    from multileg_ros.core.gaits import wave_fields, wave_forces
     _require_positive(rtol=rtol, atol=atol, t_end=t_end, output_interval=output_interval)
     n_links = params.n_links
     fields = wave_fields(gaits)

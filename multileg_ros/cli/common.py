@@ -1,0 +1,174 @@
+"""Helpers shared by the ``multileg`` sub-commands: errors, argument types and groups,
+progress, output directories, tables.
+
+Every sub-command reports a bad argument or input as a :class:`UsageError`: one line on stderr,
+exit status 2.
+"""
+
+import argparse
+import json
+import math
+import os
+from pathlib import Path
+import sys
+import time
+
+from multileg_ros.core import analysis, gaits
+from multileg_ros.core.model import ChainParameters
+
+PROGRAM = 'multileg'
+DEFAULT_PERTURBATION = 1e-9
+
+
+class UsageError(Exception):
+    """A bad argument or input: reported as one line, exit status 2."""
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise UsageError(message)
+
+
+def positive_float(text):
+    value = finite_float(text)
+    if value <= 0.0:
+        raise argparse.ArgumentTypeError(f'must be positive, got {text}')
+    return value
+
+
+def non_negative_float(text):
+    value = finite_float(text)
+    if value < 0.0:
+        raise argparse.ArgumentTypeError(f'must not be negative, got {text}')
+    return value
+
+
+def finite_float(text):
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'not a number: {text!r}') from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f'must be finite, got {text}')
+    return value
+
+
+def add_model_arguments(parser):
+    """Options for every :class:`ChainParameters` field (``--n-links``, ``--mass`` ...)."""
+    group = parser.add_argument_group("model (dimensionless, defaults: the paper's Table 1)")
+    defaults = ChainParameters()
+    for name in ChainParameters.names():
+        kind = int if name == 'n_links' else float
+        group.add_argument('--' + name.replace('_', '-'), type=kind,
+                           default=getattr(defaults, name), metavar=name.upper())
+
+
+def add_gait_arguments(parser):
+    """Wave options shared by the commands that build a gait."""
+    group = parser.add_argument_group('gait wave')
+    group.add_argument('--amplitude', type=non_negative_float, default=gaits.PAPER_AMPLITUDE)
+    group.add_argument('--offset', type=finite_float, default=gaits.PAPER_OFFSET)
+    group.add_argument('--period', type=positive_float, default=gaits.PAPER_PERIOD)
+    group.add_argument('--phase-lag', type=finite_float, default=gaits.PAPER_PHASE_LAG,
+                       help='phase added per link [rad] (magnitude; the gait sets the sign)')
+
+
+def add_run_arguments(parser):
+    """Integration and initial-state options."""
+    group = parser.add_argument_group('integration')
+    group.add_argument('--t-end', type=positive_float, default=600.0)
+    group.add_argument('--method', choices=('RK45', 'rk4'), default='RK45',
+                       help='adaptive Dormand-Prince (ode45) or fixed-step RK4')
+    group.add_argument('--rtol', type=positive_float, default=1e-3)
+    group.add_argument('--atol', type=positive_float, default=1e-6)
+    group.add_argument('--step', type=positive_float, default=0.01, help='rk4 step')
+    group.add_argument('--output-interval', type=positive_float, default=0.05)
+    group.add_argument('--perturbation', type=non_negative_float,
+                       default=DEFAULT_PERTURBATION,
+                       help='std. dev. [rad] of the seeded joint-angle perturbation '
+                            f'(default {DEFAULT_PERTURBATION:g}; 0: the exact straight start)')
+    group.add_argument('--seed', type=int, default=0)
+    group.add_argument('--threshold', type=positive_float,
+                       default=analysis.DEFAULT_ONSET_THRESHOLD, help='onset threshold [rad]')
+
+
+def model_from_args(args):
+    try:
+        return ChainParameters(**{name: getattr(args, name) for name in ChainParameters.names()})
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+
+
+def gait_from_args(name, args):
+    try:
+        return gaits.make_gait(name, args.amplitude, args.offset, args.period, args.phase_lag)
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+
+
+class Progress:
+    """Progress of long integrations on stderr: one updating line on a terminal."""
+
+    def __init__(self, label, t_end, stream=None):
+        self.label = label
+        self.t_end = t_end
+        self.stream = stream or sys.stderr
+        self.interactive = self.stream.isatty()
+        self.last_decile = -1
+        self.started = time.monotonic()
+
+    def __call__(self, t):
+        fraction = min(1.0, t / self.t_end)
+        if self.interactive:
+            self.stream.write(f'\r{self.label}: t = {t:7.1f} / {self.t_end:g} '
+                              f'({100 * fraction:3.0f} %)')
+            self.stream.flush()
+            return
+        decile = int(10 * fraction)
+        if decile > self.last_decile:
+            self.last_decile = decile
+            print(f'{self.label}: {10 * decile:3d} %', file=self.stream, flush=True)
+
+    def done(self):
+        elapsed = time.monotonic() - self.started
+        end = '\n' if self.interactive else ''
+        self.stream.write(f'{end}{self.label}: done in {elapsed:.1f} s\n')
+        self.stream.flush()
+
+
+def prepare_out_dir(path):
+    out_dir = Path(path)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UsageError(f'--out {out_dir} exists and is not a directory')
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise UsageError(f'cannot create --out {out_dir}: {error.strerror}') from None
+    if not os.access(out_dir, os.W_OK):
+        raise UsageError(f'--out {out_dir} is not writable')
+    return out_dir
+
+
+def write_json(path, data):
+    Path(path).write_text(json.dumps(data, indent=2) + '\n')
+
+
+def print_metrics_table(metrics_by_run, stream=None):
+    """A short human-readable table of metrics, one row per run."""
+    stream = stream or sys.stdout
+    header = f'{"run":<12}{"onset":>9}{"amplitude":>11}{"speed":>8}{"growth":>9}{"power":>8}'
+    print(header, file=stream)
+    for label, metrics in metrics_by_run.items():
+        onset = metrics['onset_time']
+        growth = metrics['growth_rate']
+        print(f'{label:<12}{"none" if onset is None else f"{onset:.1f}":>9}'
+              f'{analysis.largest_late_amplitude(metrics):>11.3f}'
+              f'{metrics["late_head_speed"]:>8.3f}'
+              f'{"none" if growth is None else f"{growth:.4f}":>9}'
+              f'{metrics["mean_power"]:>8.2f}', file=stream)
+
+
+def report_claims(metrics_by_gait, stream=None):
+    stream = stream or sys.stdout
+    for claim, holds in analysis.paper_claims(metrics_by_gait).items():
+        print(f'  [{"holds" if holds else "FAILS"}] {claim}', file=stream)

@@ -1,0 +1,37 @@
+"""The ``multileg`` command: the parser of all sub-commands and the entry point.
+
+Every sub-command reports a bad argument or input as one line on stderr and exits 2.
+"""
+
+import sys
+
+from multileg_ros.cli import bags, offline, ros, studies
+from multileg_ros.cli.common import Parser, PROGRAM, UsageError
+
+SUBCOMMAND_MODULES = (offline, ros, bags, studies)
+
+
+def build_parser():
+    parser = Parser(prog=PROGRAM, description='Simulate and analyse the springy multi-link '
+                                              'body of multi-legged walkers.')
+    commands = parser.add_subparsers(dest='command', required=True, parser_class=Parser)
+    for module in SUBCOMMAND_MODULES:
+        module.register(commands)
+    return parser
+
+
+def main(argv=None):
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        return args.handler(args)
+    except UsageError as error:
+        print(f'{PROGRAM}: error: {error}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f'{PROGRAM}: interrupted', file=sys.stderr)
+        return 130
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,91 @@
+"""``multileg reproduce`` and ``multileg simulate``: the paper offline, and single runs."""
+
+import sys
+
+import numpy as np
+
+from multileg_ros.cli.common import (add_gait_arguments, add_model_arguments,
+                                     add_run_arguments, gait_from_args, model_from_args,
+                                     prepare_out_dir, print_metrics_table, Progress,
+                                     report_claims, UsageError, write_json)
+from multileg_ros.core import analysis, gaits
+from multileg_ros.core.simulation import simulate, simulate_many
+
+
+def _simulate_with_progress(params, gait, args):
+    progress = Progress(gait.name, args.t_end)
+    try:
+        result = simulate(params, gait, args.t_end, method=args.method, rtol=args.rtol,
+                          atol=args.atol, step=args.step, output_interval=args.output_interval,
+                          perturbation=args.perturbation, seed=args.seed, progress=progress)
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+    progress.done()
+    return result
+
+
+def cmd_reproduce(args):
+    out_dir = prepare_out_dir(args.out)
+    params = model_from_args(args)
+    gait_list = [gait_from_args(name, args) for name in gaits.GAIT_NAMES]
+    if args.method == 'RK45':
+        # The three bodies together, each with its own adaptive step.
+        progress = Progress(', '.join(gaits.GAIT_NAMES), args.t_end)
+        try:
+            results = simulate_many(params, gait_list, args.t_end, args.rtol, args.atol,
+                                    args.output_interval, perturbation=args.perturbation,
+                                    seed=args.seed, progress=progress)
+        except ValueError as error:
+            raise UsageError(str(error)) from None
+        progress.done()
+    else:
+        results = [_simulate_with_progress(params, gait, args) for gait in gait_list]
+    metrics = {result.gait_name: analysis.result_metrics(result, args.threshold)
+               for result in results}
+    runs = [_series(result) for result in results]
+    _write_outputs(out_dir, runs, metrics, args.format)
+    print_metrics_table(metrics)
+    report_claims(metrics)
+    return 0
+
+
+def cmd_simulate(args):
+    out_dir = prepare_out_dir(args.out)
+    params = model_from_args(args)
+    result = _simulate_with_progress(params, gait_from_args(args.gait, args), args)
+    metrics = {args.gait: analysis.result_metrics(result, args.threshold)}
+    np.savez_compressed(out_dir / 'trajectory.npz', time=result.time, q=result.q, qd=result.qd,
+                        forces=result.forces, **{'params_' + k: v for k, v in
+                                                 params.as_dict().items()})
+    _write_outputs(out_dir, [_series(result)], metrics, args.format)
+    print_metrics_table(metrics)
+    return 0
+
+
+def _series(result):
+    from multileg_ros.core.plotting import RunSeries
+    return RunSeries.from_result(result)
+
+
+def _write_outputs(out_dir, runs, metrics, image_format):
+    from multileg_ros.core.plotting import save_figures
+    write_json(out_dir / 'metrics.json', metrics)
+    for path in save_figures(runs, out_dir, image_format):
+        print(f'wrote {path}', file=sys.stderr)
+    print(f'wrote {out_dir / "metrics.json"}', file=sys.stderr)
+
+
+def register(commands):
+    def add_offline_command(name, help_text, handler):
+        command = commands.add_parser(name, help=help_text)
+        if handler is cmd_simulate:
+            command.add_argument('--gait', choices=gaits.GAIT_NAMES, required=True)
+        command.add_argument('--out', required=True, help='output directory')
+        command.add_argument('--format', choices=('png', 'svg', 'pdf'), default='png')
+        add_run_arguments(command)
+        add_gait_arguments(command)
+        add_model_arguments(command)
+        command.set_defaults(handler=handler)
+
+    add_offline_command('reproduce', "the paper's three gaits, Fig. 2 and 3", cmd_reproduce)
+    add_offline_command('simulate', 'one run of one gait', cmd_simulate)
