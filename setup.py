@@ -27,7 +27,8 @@ setup(
         ('share/' + package_name + '/config', glob('config/*.yaml')),
     ],
     python_requires='>=3.10',
-    install_requires=['setuptools', 'numpy', 'scipy', 'matplotlib', 'pyyaml', 'rosbags>=0.11'],
+    install_requires=['setuptools', 'numpy', 'scipy', 'numba', 'matplotlib', 'pyyaml',
+                      'rosbags>=0.11'],
     extras_require={
         'ros': ROS_WHEELS,
         'dask': ['dask[distributed]'],

@@ -156,17 +156,3 @@ def test_rk4_hold_matches_continuous_when_forces_are_constant():
     held = simulate(params, gait, 5.0, method='rk4', perturbation=1e-2, hold_interval=0.01)
     continuous = simulate(params, gait, 5.0, method='rk4', perturbation=1e-2)
     np.testing.assert_array_equal(held.q, continuous.q)
-
-
-def test_batched_dormand_prince_is_solve_ivp_per_body():
-    """Each body of simulate_many takes the steps solve_ivp's RK45 would take alone."""
-    from multileg_ros.core.simulation import simulate_many
-    params = ChainParameters()
-    gait_list = [make_gait(name) for name in ('constant', 'direct', 'retrograde')]
-    for rtol, atol, tolerance in ((1e-10, 1e-12, 1e-10), (1e-3, 1e-6, 1e-6)):
-        together = simulate_many(params, gait_list, 40.0, rtol, atol, perturbation=1e-3)
-        for gait, result in zip(gait_list, together):
-            alone = simulate(params, gait, 40.0, rtol=rtol, atol=atol, perturbation=1e-3)
-            np.testing.assert_allclose(result.q, alone.q, rtol=0, atol=tolerance)
-            np.testing.assert_allclose(result.qd, alone.qd, rtol=0, atol=tolerance)
-            assert result.gait_name == gait.name

@@ -38,7 +38,7 @@ def test_batched_run_equals_one_by_one():
 def test_sweep_rows_agree_with_single_runs(tmp_path):
     spec = sweep.SweepSpec([sweep.parse_axis('phase_lag=-0.6283185307179586,0.6283185307179586'),
                             sweep.parse_axis('k=1,2')], **SMALL)
-    rows = sweep.run_sweep(spec, tmp_path, engine='serial')
+    rows = sweep.run_sweep(spec, tmp_path, engine='local')
     assert [r['index'] for r in rows] == [0, 1, 2, 3]
     row = next(r for r in rows if r['phase_lag'] > 0 and r['spring_stiffness'] == 1.0)
     single = simulate(ChainParameters(), make_gait('direct'), 30.0, method='rk4',
@@ -59,7 +59,7 @@ def test_sweep_rows_agree_with_single_runs(tmp_path):
 
 def test_interrupted_sweep_resumes_without_redoing_points(tmp_path):
     spec = sweep.SweepSpec([sweep.parse_axis('amplitude=0.5:1.5:4')], **SMALL)
-    full = sweep.run_sweep(spec, tmp_path / 'full', engine='serial', max_batch=1)
+    full = sweep.run_sweep(spec, tmp_path / 'full', engine='local', max_batch=1)
     partial_dir = tmp_path / 'partial'
     first_batch = spec.batches(max_batch=2)[0]
     partial_dir.mkdir()
@@ -77,7 +77,7 @@ def test_interrupted_sweep_resumes_without_redoing_points(tmp_path):
 
     sweep.run_batch = counting
     try:
-        resumed = sweep.run_sweep(spec, partial_dir, engine='serial')
+        resumed = sweep.run_sweep(spec, partial_dir, engine='local')
     finally:
         sweep.run_batch = original
     assert sorted(computed) == [2, 3]
@@ -86,13 +86,13 @@ def test_interrupted_sweep_resumes_without_redoing_points(tmp_path):
         assert a == pytest.approx(b)
     other = sweep.SweepSpec([sweep.parse_axis('amplitude=0.5:1.5:5')], **SMALL)
     with pytest.raises(ValueError, match='holds a different sweep'):
-        sweep.run_sweep(other, partial_dir, engine='serial')
+        sweep.run_sweep(other, partial_dir, engine='local')
 
 
 def test_dask_local_cluster_gives_the_same_table(tmp_path):
     spec = sweep.SweepSpec([sweep.parse_axis('phase_lag=-1:1:3'),
                             sweep.parse_axis('d=0.5,1')], **SMALL)
-    local = sweep.run_sweep(spec, tmp_path / 'local', engine='processes', workers=2,
+    local = sweep.run_sweep(spec, tmp_path / 'local', engine='local',
                             max_batch=2)
     distributed = sweep.run_sweep(spec, tmp_path / 'dask', engine='dask', workers=2,
                                   max_batch=2)

@@ -6,6 +6,7 @@ exit status 2.
 """
 
 import argparse
+from contextlib import contextmanager
 import json
 import math
 import os
@@ -106,34 +107,13 @@ def gait_from_args(name, args):
         raise UsageError(str(error)) from None
 
 
-class Progress:
-    """Progress of long integrations on stderr: one updating line on a terminal."""
-
-    def __init__(self, label, t_end, stream=None):
-        self.label = label
-        self.t_end = t_end
-        self.stream = stream or sys.stderr
-        self.interactive = self.stream.isatty()
-        self.last_decile = -1
-        self.started = time.monotonic()
-
-    def __call__(self, t):
-        fraction = min(1.0, t / self.t_end)
-        if self.interactive:
-            self.stream.write(f'\r{self.label}: t = {t:7.1f} / {self.t_end:g} '
-                              f'({100 * fraction:3.0f} %)')
-            self.stream.flush()
-            return
-        decile = int(10 * fraction)
-        if decile > self.last_decile:
-            self.last_decile = decile
-            print(f'{self.label}: {10 * decile:3d} %', file=self.stream, flush=True)
-
-    def done(self):
-        elapsed = time.monotonic() - self.started
-        end = '\n' if self.interactive else ''
-        self.stream.write(f'{end}{self.label}: done in {elapsed:.1f} s\n')
-        self.stream.flush()
+@contextmanager
+def timed(label, stream=None):
+    """Report on stderr how long the block took: ``label: done in 0.4 s``."""
+    started = time.monotonic()
+    yield
+    print(f'{label}: done in {time.monotonic() - started:.1f} s', file=stream or sys.stderr,
+          flush=True)
 
 
 def prepare_out_dir(path):

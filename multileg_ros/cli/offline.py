@@ -6,22 +6,21 @@ import numpy as np
 
 from multileg_ros.cli.common import (add_gait_arguments, add_model_arguments,
                                      add_run_arguments, gait_from_args, model_from_args,
-                                     prepare_out_dir, print_metrics_table, Progress,
-                                     report_claims, UsageError, write_json)
+                                     prepare_out_dir, print_metrics_table, report_claims,
+                                     timed, UsageError, write_json)
 from multileg_ros.core import analysis, gaits
 from multileg_ros.core.simulation import simulate, simulate_many
 
 
-def _simulate_with_progress(params, gait, args):
-    progress = Progress(gait.name, args.t_end)
+def _simulate(params, gait, args):
     try:
-        result = simulate(params, gait, args.t_end, method=args.method, rtol=args.rtol,
-                          atol=args.atol, step=args.step, output_interval=args.output_interval,
-                          perturbation=args.perturbation, seed=args.seed, progress=progress)
-    except ValueError as error:
+        with timed(gait.name):
+            return simulate(params, gait, args.t_end, method=args.method, rtol=args.rtol,
+                            atol=args.atol, step=args.step,
+                            output_interval=args.output_interval,
+                            perturbation=args.perturbation, seed=args.seed)
+    except (RuntimeError, ValueError) as error:
         raise UsageError(str(error)) from None
-    progress.done()
-    return result
 
 
 def cmd_reproduce(args):
@@ -30,16 +29,15 @@ def cmd_reproduce(args):
     gait_list = [gait_from_args(name, args) for name in gaits.GAIT_NAMES]
     if args.method == 'RK45':
         # The three bodies together, each with its own adaptive step.
-        progress = Progress(', '.join(gaits.GAIT_NAMES), args.t_end)
         try:
-            results = simulate_many(params, gait_list, args.t_end, args.rtol, args.atol,
-                                    args.output_interval, perturbation=args.perturbation,
-                                    seed=args.seed, progress=progress)
-        except ValueError as error:
+            with timed(', '.join(gaits.GAIT_NAMES)):
+                results = simulate_many(params, gait_list, args.t_end, args.rtol, args.atol,
+                                        args.output_interval, perturbation=args.perturbation,
+                                        seed=args.seed)
+        except (RuntimeError, ValueError) as error:
             raise UsageError(str(error)) from None
-        progress.done()
     else:
-        results = [_simulate_with_progress(params, gait, args) for gait in gait_list]
+        results = [_simulate(params, gait, args) for gait in gait_list]
     metrics = {result.gait_name: analysis.result_metrics(result, args.threshold)
                for result in results}
     runs = [_series(result) for result in results]
@@ -52,7 +50,7 @@ def cmd_reproduce(args):
 def cmd_simulate(args):
     out_dir = prepare_out_dir(args.out)
     params = model_from_args(args)
-    result = _simulate_with_progress(params, gait_from_args(args.gait, args), args)
+    result = _simulate(params, gait_from_args(args.gait, args), args)
     metrics = {args.gait: analysis.result_metrics(result, args.threshold)}
     np.savez_compressed(out_dir / 'trajectory.npz', time=result.time, q=result.q, qd=result.qd,
                         forces=result.forces, **{'params_' + k: v for k, v in

@@ -96,10 +96,11 @@ def register(commands):
     sweep.add_argument('--output-interval', type=positive_float, default=0.1)
     sweep.add_argument('--perturbation', type=non_negative_float, default=1e-6)
     sweep.add_argument('--seed', type=int, default=0)
-    sweep.add_argument('--engine', choices=('processes', 'dask', 'serial'),
-                       default='processes')
+    sweep.add_argument('--engine', choices=('local', 'dask'), default='local',
+                       help='local: batches in this process, each over all cores; dask: '
+                            'batches as tasks of a Dask cluster')
     sweep.add_argument('--scheduler', help='address of a Dask scheduler (implies dask)')
-    sweep.add_argument('--workers', type=int, default=None, help='local workers (all cores)')
+    sweep.add_argument('--workers', type=int, default=None, help='worker processes of a local Dask cluster (default 1)')
     sweep.add_argument('--batch-size', type=int, default=50,
                        help='points integrated together in one task')
     sweep.add_argument('--format', choices=('png', 'svg', 'pdf'), default='png')

@@ -17,8 +17,8 @@ import math
 
 import numpy as np
 
-from multileg_ros.core.gaits import wave_fields, wave_forces
-from multileg_ros.core.simulation import rk4_step
+from multileg_ros.core import integrators
+from multileg_ros.core.gaits import wave_array
 
 __all__ = ['FloquetResult', 'periodic_straight_walk', 'floquet_analysis', 'monodromy',
            'monodromies', 'flow_batch', 'symmetry_generators', 'split_symmetries',
@@ -129,16 +129,22 @@ def flow_batch(params, gait_list, states, steps):
     """Integrate body b of ``states`` over one period of ``gait_list[b]`` (``steps`` RK4 steps).
 
     Each body gets its own step ``period_b / steps``; the forces follow each gait at the
-    RK4 stage times.
+    RK4 stage times.  The bodies run in parallel in compiled code.
+
+    Returns
+    -------
+    ndarray, shape (B, 2 (N+2))
     """
-    fields = wave_fields(gait_list)
-    h = fields[2] / steps
-    n = params.n_links
-    for k in range(steps):
-        t = k * h
-        states = rk4_step(params, states, h[:, None], wave_forces(*fields, t, n),
-                          wave_forces(*fields, t + 0.5 * h, n), wave_forces(*fields, t + h, n))
-    return states
+    states = np.ascontiguousarray(states, dtype=float)
+    waves = wave_array(gait_list)
+    out = np.empty((2,) + states.shape)
+    failed = np.empty(len(states), dtype=np.int64)
+    integrators.rk4_batch(states, waves, waves[:, 2] / steps, steps, 0, params.physical, out,
+                          failed)
+    if np.any(failed >= 0):
+        raise RuntimeError(f'the flow of body {np.flatnonzero(failed >= 0)[0]} became '
+                           'non-finite within one period')
+    return out[1]
 
 
 def monodromies(params, gait_list, states0, steps=DEFAULT_STEPS_PER_PERIOD,

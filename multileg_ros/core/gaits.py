@@ -12,7 +12,7 @@ import numpy as np
 
 from multileg_ros.core.model import finite_float
 
-__all__ = ['GAIT_NAMES', 'WaveGait', 'make_gait', 'wave_forces', 'wave_fields']
+__all__ = ['GAIT_NAMES', 'WaveGait', 'make_gait', 'wave_array']
 
 GAIT_NAMES = ('constant', 'direct', 'retrograde')
 
@@ -22,26 +22,17 @@ PAPER_PERIOD = 6.0
 PAPER_PHASE_LAG = 2.0 * math.pi / 10.0
 
 
-def wave_forces(amplitude, offset, period, phase_lag, time, n_links):
-    """``a sin(2 pi t / T + i lag) + b`` for links i = 1 ... n_links.
+def wave_array(gait_list):
+    """The waves of a list of gaits as the compiled kernel takes them.
 
-    All of ``amplitude``, ``offset``, ``period``, ``phase_lag`` and ``time`` broadcast
-    together (shape ``S``); the result has shape ``S + (n_links,)``.
+    Returns
+    -------
+    numpy.ndarray, shape (B, 4)
+        ``[amplitude, offset, period, phase_lag]`` per gait
+        (:func:`multileg_ros.core.kernel.wave_forces_into`).
     """
-    time = np.asarray(time, dtype=float)[..., None]
-    link_index = np.arange(1, n_links + 1)
-    phase = (2.0 * math.pi * time / np.asarray(period, dtype=float)[..., None]
-             + link_index * np.asarray(phase_lag, dtype=float)[..., None])
-    return (np.asarray(amplitude, dtype=float)[..., None] * np.sin(phase)
-            + np.asarray(offset, dtype=float)[..., None])
-
-
-def wave_fields(gaits):
-    """``(amplitude, offset, period, phase_lag)`` of a list of gaits, each an array ``(B,)``.
-
-    ``wave_forces(*wave_fields(gaits), time, n_links)`` gives all their forces at once.
-    """
-    return tuple(np.array([(g.amplitude, g.offset, g.period, g.phase_lag) for g in gaits]).T)
+    return np.array([(g.amplitude, g.offset, g.period, g.phase_lag) for g in gait_list],
+                    dtype=float).reshape(-1, 4)
 
 
 @dataclass(frozen=True)
@@ -89,8 +80,10 @@ class WaveGait:
         -------
         numpy.ndarray, shape (..., n_links)
         """
-        return wave_forces(self.amplitude, self.offset, self.period, self.phase_lag, time,
-                           n_links)
+        # The same arithmetic, in the same order, as the compiled kernel's wave.
+        phase = 2.0 * math.pi * np.asarray(time, dtype=float)[..., None] / self.period
+        return (self.amplitude * np.sin(phase + np.arange(1, n_links + 1) * self.phase_lag)
+                + self.offset)
 
     def with_values(self, **changes):
         """A copy with some fields changed (validated again)."""

@@ -12,6 +12,7 @@ call.  :mod:`multileg_ros.core.dense` keeps the paper's matrix form of equation 
 """
 
 from dataclasses import dataclass, fields
+from functools import cached_property
 import math
 
 import numpy as np
@@ -111,6 +112,13 @@ class ChainParameters:
     def total_mass(self):
         """Mass of the whole body."""
         return self.n_links * self.mass
+
+    @cached_property
+    def physical(self):
+        """The parameter array of the compiled kernel, read-only
+        (:func:`multileg_ros.core.kernel.physical_array`)."""
+        from multileg_ros.core.kernel import physical_array
+        return physical_array(self)
 
 
 def joint_angles(q):

@@ -1,21 +1,21 @@
-"""Initial states, integrators and the result of a run.
+"""Initial states, runs of one body or many, and their results.
 
-Two integrators: the adaptive Dormand-Prince 5(4) pair of ``scipy.integrate.solve_ivp``
-(``method='RK45'``, the same pair as MATLAB's ode45 the paper used) and a fixed-step
-classical Runge-Kutta stepper (:class:`RK4Stepper`) that a node advances one step at a time.
+Both integrators are compiled (:mod:`multileg_ros.core.integrators`): the adaptive
+Dormand-Prince 5(4) pair of ``scipy.integrate.solve_ivp``'s ``RK45`` (MATLAB's ode45, as the
+paper used), and fixed-step classical Runge-Kutta.  Forces follow a travelling wave
+(:class:`multileg_ros.core.gaits.WaveGait`) continuously, or sampled and held.
 """
 
 from dataclasses import dataclass, field
 import math
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
-from multileg_ros.core import model
+from multileg_ros.core import integrators, model
+from multileg_ros.core.gaits import wave_array
 
-__all__ = ['initial_state', 'rk4_step', 'RK4Stepper', 'simulate_batch', 'BatchResult',
-           'SimulationResult', 'simulate', 'simulate_many', 'split_state',
-           'PAPER_INITIAL_ANGLE']
+__all__ = ['initial_state', 'split_state', 'simulate', 'simulate_many', 'simulate_batch',
+           'integrate_waves', 'SimulationResult', 'BatchResult', 'PAPER_INITIAL_ANGLE']
 
 PAPER_INITIAL_ANGLE = 0.01
 
@@ -56,71 +56,6 @@ def split_state(state, params):
     """``(q, qd)`` views of a state array of shape ``(..., 2 (N+2))``."""
     n_coordinates = params.n_links + 2
     return state[..., :n_coordinates], state[..., n_coordinates:]
-
-
-def rk4_step(params, state, step, f_start, f_mid, f_end):
-    """One classical Runge-Kutta step with the forces at the start, middle and end.
-
-    ``step`` is a float, or an array ``(B, 1)`` giving each body of a batch its own step.
-    """
-    k1 = model.state_derivative(state, f_start, params)
-    k2 = model.state_derivative(state + 0.5 * step * k1, f_mid, params)
-    k3 = model.state_derivative(state + 0.5 * step * k2, f_mid, params)
-    k4 = model.state_derivative(state + step * k3, f_end, params)
-    return state + (step / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
-
-
-class RK4Stepper:
-    """Classical fourth-order Runge-Kutta with the leg forces held over each step.
-
-    Parameters
-    ----------
-    params : multileg_ros.core.model.ChainParameters
-    step : float
-        Time step (> 0).
-
-    Notes
-    -----
-    Holding the forces over a step is the zero-order hold of a sampled command, which is
-    what a simulator driven by messages sees.  Works on batches: ``state`` may be
-    ``(..., 2 (N+2))`` with ``forces`` ``(..., N)``.
-    """
-
-    def __init__(self, params, step):
-        if not (math.isfinite(step) and step > 0.0):
-            raise ValueError(f'step must be positive and finite, got {step}')
-        self.params = params
-        self.step_size = float(step)
-        self._buffers = None
-
-    def step(self, state, forces):
-        """Advance ``state`` by one step under constant ``forces``; returns the new state."""
-        return rk4_step(self.params, state, self.step_size, forces, forces, forces)
-
-    def step_into(self, state, forces, out):
-        """:meth:`step` writing into ``out``, with the stage arrays kept between calls."""
-        if self._buffers is None or self._buffers[0].shape != state.shape:
-            self._buffers = tuple(np.empty_like(state) for _ in range(5))
-        k1, k2, k3, k4, stage = self._buffers
-        h = self.step_size
-        derivative = model.state_derivative
-        derivative(state, forces, self.params, out=k1)
-        np.multiply(k1, 0.5 * h, out=stage)
-        stage += state
-        derivative(stage, forces, self.params, out=k2)
-        np.multiply(k2, 0.5 * h, out=stage)
-        stage += state
-        derivative(stage, forces, self.params, out=k3)
-        np.multiply(k3, h, out=stage)
-        stage += state
-        derivative(stage, forces, self.params, out=k4)
-        np.add(k2, k3, out=out)
-        out *= 2.0
-        out += k1
-        out += k4
-        out *= h / 6.0
-        out += state
-        return out
 
 
 @dataclass
@@ -173,157 +108,167 @@ class SimulationResult:
         return plotting.plot_joint_angles(self, axes=axes)
 
 
-def _require_positive(**values):
+def require_positive(**values):
     """Raise ``ValueError`` naming the first value that is not positive and finite."""
     for name, value in values.items():
         if not (math.isfinite(value) and value > 0.0):
             raise ValueError(f'{name} must be positive and finite, got {value}')
 
 
-def _sample_times(t_end, output_interval):
+def sample_times(t_end, output_interval):
+    """``0, dt, 2 dt ...`` up to ``t_end`` (included when it is a multiple of ``dt``)."""
     n_samples = int(math.floor(t_end / output_interval + 1e-9)) + 1
     return np.arange(n_samples) * output_interval
 
 
-def simulate(params, gait, t_end, method='RK45', rtol=1e-3, atol=1e-6, step=0.01,
-             output_interval=0.05, initial_angle=PAPER_INITIAL_ANGLE, perturbation=0.0,
-             seed=0, hold_interval=None, state0=None, progress=None):
-    """Integrate one body from its initial state to ``t_end``.
+def _whole_multiple(value, step, name):
+    """``value / step`` as an int; ``ValueError`` naming ``name`` when it is not whole."""
+    ratio = value / step
+    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        raise ValueError(f'{name} {value:g} must be a multiple of step {step:g}')
+    return int(round(ratio))
+
+
+def integrate_waves(params, gait_list, states0, time, method='RK45', rtol=1e-3, atol=1e-6,
+                    step=0.01, hold_interval=None):
+    """Integrate B bodies of one build under B gaits, sampled at ``time``.
 
     Parameters
     ----------
     params : multileg_ros.core.model.ChainParameters
-    gait : multileg_ros.core.gaits.WaveGait
-        Any object with ``forces(time, n_links)``.
-    t_end : float
-        End time (> 0).
+    gait_list : sequence of multileg_ros.core.gaits.WaveGait
+        One per body.
+    states0 : array_like, shape (B, 2 (N+2))
+    time : ndarray, shape (T,)
+        Sample times from 0, evenly spaced for ``rk4`` (a multiple of ``step`` apart).
     method : {'RK45', 'rk4'}
-        ``RK45``: adaptive Dormand-Prince (ode45) with ``rtol``/``atol``; ``rk4``: fixed
-        ``step``.
-    output_interval : float
-        Spacing of the returned samples; for ``rk4`` a multiple of ``step``.
+        Adaptive Dormand-Prince with ``rtol``/``atol``, each body with its own step; or
+        fixed-step RK4 with ``step``.
     hold_interval : float, optional
-        Sample the forces every ``hold_interval`` and hold them (zero-order hold), as a
-        simulator fed by messages at that period does.  For ``rk4`` a multiple of ``step``.
-        ``None``: the forces follow the gait continuously.
-    state0 : array_like, optional
-        Start from this state instead of the paper's initial state.
-    progress : callable, optional
-        Called as ``progress(t)`` now and then while integrating.
+        Sample the forces every ``hold_interval`` and hold them (for ``rk4`` a multiple of
+        ``step``); ``None``: forces follow the wave continuously.
 
     Returns
     -------
-    SimulationResult
+    ndarray, shape (T, B, 2 (N+2))
 
     Raises
     ------
     ValueError
         For bad settings.
     RuntimeError
-        When the integrator fails or the state becomes non-finite.
+        When a body's state becomes non-finite or its step size too small; names the body.
     """
-    _require_positive(t_end=t_end, output_interval=output_interval)
-    n_links = params.n_links
+    states0 = np.ascontiguousarray(states0, dtype=float)
+    n_bodies = len(gait_list)
+    size = 2 * params.n_coordinates
+    if states0.shape != (n_bodies, size):
+        raise ValueError(f'initial states must have shape {(n_bodies, size)}, '
+                         f'got {states0.shape}')
+    if hold_interval is not None:
+        require_positive(hold_interval=hold_interval)
+    waves = wave_array(gait_list)
+    out = np.empty((len(time), n_bodies, size))
+    if method == 'RK45':
+        require_positive(rtol=rtol, atol=atol)
+        status = np.empty(n_bodies, dtype=np.int64)
+        evaluations = np.empty(n_bodies, dtype=np.int64)
+        integrators.dopri_batch(states0, waves, hold_interval or 0.0,
+                                np.asarray(time, dtype=float), rtol, atol, params.physical,
+                                out, status, evaluations)
+        for body in np.flatnonzero(status):
+            raise RuntimeError(f'integration of body {body} failed: '
+                               f'{integrators.DOPRI_STATUS[status[body]]}')
+    elif method == 'rk4':
+        require_positive(step=step)
+        interval = time[1] - time[0] if len(time) > 1 else step
+        steps_per_sample = _whole_multiple(interval, step, 'output_interval')
+        hold_steps = (0 if hold_interval is None
+                      else _whole_multiple(hold_interval, step, 'hold_interval'))
+        failed = np.empty(n_bodies, dtype=np.int64)
+        integrators.rk4_batch(states0, waves, np.full(n_bodies, float(step)),
+                              steps_per_sample, hold_steps, params.physical, out, failed)
+        for body in np.flatnonzero(failed >= 0):
+            raise RuntimeError(f'the state of body {body} became non-finite before '
+                               f't = {time[failed[body]]:.6g}')
+    else:
+        raise ValueError(f"unknown method {method!r}; choose 'RK45' or 'rk4'")
+    return out
+
+
+def _held_forces(gait, time, n_links, hold_interval):
+    if hold_interval is not None:
+        time = np.floor(np.asarray(time) / hold_interval + 1e-9) * hold_interval
+    return gait.forces(time, n_links)
+
+
+def simulate(params, gait, t_end, method='RK45', rtol=1e-3, atol=1e-6, step=0.01,
+             output_interval=0.05, initial_angle=PAPER_INITIAL_ANGLE, perturbation=0.0,
+             seed=0, hold_interval=None, state0=None):
+    """Integrate one body from its initial state to ``t_end``.
+
+    Parameters
+    ----------
+    params : multileg_ros.core.model.ChainParameters
+    gait : multileg_ros.core.gaits.WaveGait
+    t_end : float
+        End time (> 0).
+    method, rtol, atol, step, hold_interval
+        As in :func:`integrate_waves`.
+    output_interval : float
+        Spacing of the returned samples; for ``rk4`` a multiple of ``step``.
+    initial_angle, perturbation, seed
+        The initial state (:func:`initial_state`), unless ``state0`` is given.
+    state0 : array_like, shape (2 (N+2),), optional
+
+    Returns
+    -------
+    SimulationResult
+    """
+    require_positive(t_end=t_end, output_interval=output_interval)
     if state0 is None:
         state0 = initial_state(params, initial_angle, perturbation, seed)
     state0 = np.asarray(state0, dtype=float)
-    if state0.shape != (2 * (n_links + 2),):
-        raise ValueError(f'state0 must have {2 * (n_links + 2)} entries, got {state0.shape}')
-    if hold_interval is not None and not (hold_interval > 0.0):
-        raise ValueError(f'hold_interval must be positive, got {hold_interval}')
-    time = _sample_times(t_end, output_interval)
-
-    def forces_at(t):
-        if hold_interval is not None:
-            t = np.floor(np.asarray(t) / hold_interval + 1e-9) * hold_interval
-        return gait.forces(t, n_links)
-
+    if state0.shape != (2 * params.n_coordinates,):
+        raise ValueError(f'state0 must have {2 * params.n_coordinates} entries, '
+                         f'got {state0.shape}')
+    time = sample_times(t_end, output_interval)
+    states = integrate_waves(params, [gait], state0[None, :], time, method, rtol, atol, step,
+                             hold_interval)[:, 0]
     settings = {'method': method, 'initial_angle': initial_angle,
                 'perturbation': perturbation, 'seed': seed, 'hold_interval': hold_interval}
-    if method == 'RK45':
-        _require_positive(rtol=rtol, atol=atol)
-        settings.update(rtol=rtol, atol=atol)
-        states = _integrate_adaptive(params, forces_at, state0, time, rtol, atol, progress)
-    elif method == 'rk4':
-        settings.update(step=step)
-        states = _integrate_fixed(params, gait, forces_at, state0, time, step, hold_interval,
-                                  progress)
-    else:
-        raise ValueError(f"unknown method {method!r}; choose 'RK45' or 'rk4'")
+    settings.update({'rtol': rtol, 'atol': atol} if method == 'RK45' else {'step': step})
     q, qd = split_state(states, params)
-    return SimulationResult(time, q, qd, forces_at(time), params,
-                            getattr(gait, 'name', 'custom'), settings)
+    return SimulationResult(time, q, qd,
+                            _held_forces(gait, time, params.n_links, hold_interval), params,
+                            gait.name, settings)
 
 
-def _integrate_adaptive(params, forces_at, state0, time, rtol, atol, progress):
-    report = _ProgressReporter(progress, time[-1])
+def simulate_many(params, gait_list, t_end, rtol=1e-3, atol=1e-6, output_interval=0.05,
+                  initial_angle=PAPER_INITIAL_ANGLE, perturbation=0.0, seed=0):
+    """Several gaits on bodies of one build from the same start, by Dormand-Prince 5(4).
 
-    def rhs(t, state):
-        report(t)
-        return model.state_derivative(state, forces_at(t), params)
+    Every body keeps its own adaptive step, so each run is exactly :func:`simulate` with
+    ``method='RK45'``; the bodies run in parallel.
 
-    solution = solve_ivp(rhs, (0.0, time[-1]), state0, method='RK45', t_eval=time,
-                         rtol=rtol, atol=atol)
-    if not solution.success:
-        raise RuntimeError(f'integration failed at t = {solution.t[-1]:.6g}: '
-                           f'{solution.message}')
-    states = solution.y.T
-    if not np.all(np.isfinite(states)):
-        raise RuntimeError('the state became non-finite')
-    report(time[-1], force=True)
-    return states
-
-
-def _integrate_fixed(params, gait, forces_at, state0, time, step, hold_interval, progress):
-    stepper = RK4Stepper(params, step)
-    steps_per_sample = (time[1] - time[0]) / step if len(time) > 1 else 1.0
-    if abs(steps_per_sample - round(steps_per_sample)) > 1e-9:
-        raise ValueError(f'output_interval must be a multiple of step {step}')
-    steps_per_sample = int(round(steps_per_sample))
-    if hold_interval is not None:
-        steps_per_hold = hold_interval / step
-        if abs(steps_per_hold - round(steps_per_hold)) > 1e-9 or round(steps_per_hold) < 1:
-            raise ValueError(f'for rk4, hold_interval must be a multiple of step {step}')
-    report = _ProgressReporter(progress, time[-1])
-    n_links = params.n_links
-    states = np.empty((len(time), state0.size))
-    states[0] = state = state0
-    t = 0.0
-    step_index = 0
-    for sample in range(1, len(time)):
-        for _ in range(steps_per_sample):
-            t = step_index * step
-            if hold_interval is not None:
-                state = stepper.step(state, forces_at(t))
-            else:
-                state = _rk4_continuous(stepper, state, t, gait, n_links)
-            step_index += 1
-        if not np.all(np.isfinite(state)):
-            raise RuntimeError(f'the state became non-finite near t = {t:.6g}')
-        states[sample] = state
-        report(time[sample])
-    return states
-
-
-def _rk4_continuous(stepper, state, t, gait, n_links):
-    """One RK4 step with the forces evaluated at the stage times."""
-    h = stepper.step_size
-    return rk4_step(stepper.params, state, h,
-                    *gait.forces(np.array([t, t + 0.5 * h, t + h]), n_links))
-
-
-class _ProgressReporter:
-    """Calls ``progress(t)`` at most every 1 % of the run."""
-
-    def __init__(self, progress, t_end):
-        self.progress = progress
-        self.interval = 0.01 * t_end
-        self.next_report = 0.0
-
-    def __call__(self, t, force=False):
-        if self.progress is not None and (force or t >= self.next_report):
-            self.next_report = t + self.interval
-            self.progress(t)
+    Returns
+    -------
+    list of SimulationResult
+        One per gait, in order.
+    """
+    require_positive(t_end=t_end, output_interval=output_interval)
+    state0 = initial_state(params, initial_angle, perturbation, seed)
+    time = sample_times(t_end, output_interval)
+    states = integrate_waves(params, gait_list, np.tile(state0, (len(gait_list), 1)), time,
+                             'RK45', rtol, atol)
+    settings = {'method': 'RK45', 'rtol': rtol, 'atol': atol, 'initial_angle': initial_angle,
+                'perturbation': perturbation, 'seed': seed, 'hold_interval': None}
+    results = []
+    for body, gait in enumerate(gait_list):
+        q, qd = split_state(states[:, body], params)
+        results.append(SimulationResult(time, q, qd, gait.forces(time, params.n_links), params,
+                                        gait.name, dict(settings)))
+    return results
 
 
 @dataclass
@@ -354,15 +299,15 @@ class BatchResult:
                                     threshold)
 
 
-def simulate_batch(params, gaits, t_end, step=0.01, output_interval=0.05, states0=None,
+def simulate_batch(params, gait_list, t_end, step=0.01, output_interval=0.05, states0=None,
                    initial_angle=PAPER_INITIAL_ANGLE, perturbation=0.0, seeds=None):
-    """Integrate B bodies of the same build under B gaits in one vectorised RK4 run.
+    """Integrate B bodies of one build under B gaits with fixed RK4 steps, in parallel.
 
     Parameters
     ----------
     params : multileg_ros.core.model.ChainParameters
         Shared by all bodies.
-    gaits : sequence of multileg_ros.core.gaits.WaveGait
+    gait_list : sequence of multileg_ros.core.gaits.WaveGait
         One per body; forces follow each gait continuously (evaluated at the RK4 stages).
     t_end, step, output_interval : float
         As in :func:`simulate` with ``method='rk4'``.
@@ -373,85 +318,14 @@ def simulate_batch(params, gaits, t_end, step=0.01, output_interval=0.05, states
     -------
     BatchResult
     """
-    from multileg_ros.core.gaits import wave_fields, wave_forces
-    n_bodies = len(gaits)
-    n_links = params.n_links
+    require_positive(t_end=t_end, output_interval=output_interval)
     if states0 is None:
-        seeds = range(n_bodies) if seeds is None else seeds
+        seeds = range(len(gait_list)) if seeds is None else seeds
         states0 = np.stack([initial_state(params, initial_angle, perturbation, seed)
                             for seed in seeds])
-    states = np.array(states0, dtype=float)
-    if states.shape != (n_bodies, 2 * (n_links + 2)):
-        raise ValueError(f'states0 must have shape {(n_bodies, 2 * (n_links + 2))}')
-    time = _sample_times(t_end, output_interval)
-    steps_per_sample = output_interval / step
-    if abs(steps_per_sample - round(steps_per_sample)) > 1e-9:
-        raise ValueError(f'output_interval must be a multiple of step {step}')
-    steps_per_sample = int(round(steps_per_sample))
-    stepper = RK4Stepper(params, step)
-    fields = wave_fields(gaits)
-
-    def forces_at(t):
-        return wave_forces(*fields, t, n_links)
-
-    phi = np.empty((len(time), n_bodies, n_links - 1))
-    speed = np.empty((len(time), n_bodies))
-    power = np.empty((len(time), n_bodies))
-
-    def record(sample, state, t):
-        q, qd = split_state(state, params)
-        phi[sample] = model.joint_angles(q)
-        speed[sample] = model.head_speed(qd)
-        power[sample] = model.power_balance(q, qd, forces_at(t), params)['forcing']
-
-    record(0, states, 0.0)
-    h = stepper.step_size
-    step_index = 0
-    for sample in range(1, len(time)):
-        for _ in range(steps_per_sample):
-            t = step_index * h
-            states = rk4_step(params, states, h, forces_at(t), forces_at(t + 0.5 * h),
-                              forces_at(t + h))
-            step_index += 1
-        if not np.all(np.isfinite(states)):
-            raise RuntimeError(f'a state became non-finite near t = {step_index * h:.6g}')
-        record(sample, states, time[sample])
-    return BatchResult(time, phi, speed, power, states)
-
-
-def simulate_many(params, gaits, t_end, rtol=1e-3, atol=1e-6, output_interval=0.05,
-                  initial_angle=PAPER_INITIAL_ANGLE, perturbation=0.0, seed=0, progress=None):
-    """Several gaits on bodies of the same build, integrated together by Dormand-Prince 5(4).
-
-    Every body keeps its own adaptive step, so each run is what :func:`simulate` with
-    ``method='RK45'`` computes, up to the integrator's tolerance; one right-hand-side call
-    serves all of them.
-
-    Returns
-    -------
-    list of SimulationResult
-        One per gait, in order.
-    """
-    from multileg_ros.core import dopri
-    from multileg_ros.core.gaits import wave_fields, wave_forces
-    _require_positive(rtol=rtol, atol=atol, t_end=t_end, output_interval=output_interval)
-    n_links = params.n_links
-    fields = wave_fields(gaits)
-    state0 = initial_state(params, initial_angle, perturbation, seed)
-    states0 = np.tile(state0, (len(gaits), 1))
-    time = _sample_times(t_end, output_interval)
-
-    def rhs(t, y):
-        return model.state_derivative(y, wave_forces(*fields, t, n_links), params)
-
-    report = _ProgressReporter(progress, time[-1])
-    states = dopri.integrate(rhs, states0, time, rtol, atol, report)
-    report(time[-1], force=True)
-    settings = {'method': 'RK45', 'rtol': rtol, 'atol': atol, 'initial_angle': initial_angle,
-                'perturbation': perturbation, 'seed': seed, 'hold_interval': None}
-    results = []
-    for b, gait in enumerate(gaits):
-        q, qd = split_state(states[:, b], params)
-        results.append(SimulationResult(time, q, qd, gait.forces(time, n_links), params,
-                                        getattr(gait, 'name', 'custom'), dict(settings)))
-    return results
+    time = sample_times(t_end, output_interval)
+    states = integrate_waves(params, gait_list, states0, time, 'rk4', step=step)
+    q, qd = split_state(states, params)
+    forces = np.stack([gait.forces(time, params.n_links) for gait in gait_list], axis=1)
+    return BatchResult(time, model.joint_angles(q), model.head_speed(qd),
+                       model.power_balance(q, qd, forces, params)['forcing'], states[-1])

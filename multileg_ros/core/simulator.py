@@ -1,6 +1,6 @@
 """A stepping simulator of one body, as a node drives it: hold a command, advance, read out.
 
-Pure numpy; the node converts messages and calls this.  Time is kept as an integer step
+Pure core (the steps run in the compiled kernel); the node converts messages and calls this.  Time is kept as an integer step
 count so that stamps are exact multiples of the step.
 """
 
@@ -8,8 +8,10 @@ import math
 
 import numpy as np
 
-from multileg_ros.core import model
-from multileg_ros.core.simulation import PAPER_INITIAL_ANGLE, RK4Stepper, initial_state, split_state
+from multileg_ros.core import integrators, model
+from multileg_ros.core.kernel import new_workspace
+from multileg_ros.core.simulation import (PAPER_INITIAL_ANGLE, initial_state, require_positive,
+                                          split_state)
 
 __all__ = ['ChainSimulator', 'validate_forces']
 
@@ -45,8 +47,11 @@ class ChainSimulator:
 
     def __init__(self, params, step, initial_angle=PAPER_INITIAL_ANGLE, perturbation=0.0,
                  seed=0):
+        require_positive(step=step)
         self.params = params
-        self.stepper = RK4Stepper(params, step)
+        self.step_size = float(step)
+        self._work = new_workspace(params.n_links)
+        self._stages = np.empty((5, 2 * params.n_coordinates))
         self.step_ns = int(round(step * 1e9))
         if self.step_ns <= 0 or abs(self.step_ns - step * 1e9) > 1e-3:
             raise ValueError(f'step must be a whole number of nanoseconds, got {step}')
@@ -68,13 +73,9 @@ class ChainSimulator:
         self.failed = False
 
     @property
-    def step_size(self):
-        return self.stepper.step_size
-
-    @property
     def time(self):
         """Simulated time [s]."""
-        return self.step_index * self.stepper.step_size
+        return self.step_index * self.step_size
 
     @property
     def time_ns(self):
@@ -89,21 +90,18 @@ class ChainSimulator:
         self.forces = np.zeros(self.params.n_links)
 
     def advance(self, n_steps=1):
-        """Advance ``n_steps`` steps; ``False`` (and ``failed`` set) on a non-finite state.
+        """Advance ``n_steps`` RK4 steps; ``False`` (and ``failed`` set) on a non-finite state.
 
         The last finite state is kept when the integration fails.
         """
         if self.failed:
             return False
-        for _ in range(n_steps):
-            new_state = self.stepper.step_into(self.state, self.forces, self._spare)
-            # The sum is finite exactly when every entry is (short of overflow, a failure too).
-            if not math.isfinite(new_state.sum()):
-                self.failed = True
-                return False
-            self._spare, self.state = self.state, new_state
-            self.step_index += 1
-        return True
+        done = integrators.rk4_advance(self.state, self.forces, self.step_size, n_steps,
+                                       self.params.physical, self._work, self._stages,
+                                       self._spare)
+        self.step_index += done
+        self.failed = done < n_steps
+        return not self.failed
 
     @property
     def q(self):

@@ -1,9 +1,9 @@
 """Parameter studies: a grid over gait and body parameters, run in batches, resumable.
 
 Points that share a body (all body parameters equal) are integrated together as one batch
-(:func:`multileg_ros.core.simulation.simulate_batch`), and their Floquet exponents come from one
-batched monodromy computation.  Batches are independent tasks: run here on all cores
-(processes) or on a Dask cluster.  Every finished point is appended to ``points.jsonl`` in
+(:func:`multileg_ros.core.simulation.simulate_batch`, its bodies in parallel over the cores),
+and their Floquet exponents come from one batched monodromy computation.  Batches are
+independent tasks: run here one after the other, or on a Dask cluster.  Every finished point is appended to ``points.jsonl`` in
 the output directory, so an interrupted sweep started again skips what is done.
 
 Cost of transport (dimensionless): mean power delivered by the leg forces divided by the
@@ -210,24 +210,27 @@ def finished_points(out_dir):
     return rows
 
 
-def run_sweep(spec, out_dir, engine='processes', workers=None, scheduler=None, max_batch=50,
+def run_sweep(spec, out_dir, engine='local', workers=None, scheduler=None, max_batch=50,
               progress=None):
     """Run (or finish) a sweep into ``out_dir``; returns all rows sorted by point index.
 
     Parameters
     ----------
-    engine : {'processes', 'dask', 'serial'}
-        ``processes``: a local process pool of ``workers`` (default: all cores); ``dask``: a
-        ``dask.distributed`` cluster at ``scheduler``, or a LocalCluster when it is None.
+    engine : {'local', 'dask'}
+        ``local``: the batches one after the other in this process, each batch's bodies in
+        parallel over all cores; ``dask``: the batches as tasks of a ``dask.distributed``
+        cluster at ``scheduler``, or of a LocalCluster of ``workers`` processes when it is
+        None.
     """
-    import os
+    if engine not in ('local', 'dask'):
+        raise ValueError(f"unknown engine {engine!r}; choose 'local' or 'dask'")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     _check_manifest(out_dir, spec)
     done = finished_points(out_dir)
-    workers = workers or os.cpu_count() or 1
+    workers = workers or 1
     batches = spec.batches(max_batch, skip=set(done),
-                           workers=1 if engine == 'serial' else workers)
+                           workers=workers if engine == 'dask' else 1)
     total = len(spec.points())
     with open(out_dir / 'points.jsonl', 'a') as sink:
         def collect(rows):
@@ -241,19 +244,11 @@ def run_sweep(spec, out_dir, engine='processes', workers=None, scheduler=None, m
         if progress:
             progress(len(done), total)
         spec_dict = spec.as_dict()
-        if engine == 'serial' or not batches:
+        if engine == 'local' or not batches:
             for members in batches:
                 collect(run_batch(spec_dict, members))
-        elif engine == 'processes':
-            from concurrent.futures import ProcessPoolExecutor, as_completed
-            with ProcessPoolExecutor(max_workers=workers) as pool:
-                futures = [pool.submit(run_batch, spec_dict, m) for m in batches]
-                for future in as_completed(futures):
-                    collect(future.result())
-        elif engine == 'dask':
-            _run_on_dask(spec_dict, batches, scheduler, workers, collect)
         else:
-            raise ValueError(f'unknown engine {engine!r}')
+            _run_on_dask(spec_dict, batches, scheduler, workers, collect)
     rows = [done[i] for i in sorted(done)]
     write_table(out_dir / 'sweep.csv', rows, [name for name, _ in spec.axes])
     return rows

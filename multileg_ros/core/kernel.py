@@ -1,0 +1,318 @@
+"""The compiled physics kernel: the O(N) dynamics of equation (1) and the leg-force wave.
+
+Every function here is compiled by numba (``cache=True``: the first process compiles, later
+ones load the machine code).  They work on one body and on arrays the caller owns, and
+allocate nothing: :func:`new_workspace` makes the scratch array once, and the integrators of
+:mod:`multileg_ros.core.integrators` keep one per body for a whole run.
+
+One evaluation is a fixed sequence of stages over the workspace:
+
+1. :func:`link_kinematics_and_loads` (head to tail): link axes, centre-of-mass velocities,
+   ground drag plus leg force on each link, in the world frame;
+2. :func:`spring_damper_torques`: the net joint torque on each link;
+3. :func:`solve_joint_forces`: the joint constraint forces from the block-tridiagonal
+   system, by a forward elimination sweep and a back substitution sweep;
+4. :func:`link_accelerations`: the generalised accelerations from Newton-Euler.
+
+:func:`multileg_ros.core.model.accelerations` is the numpy form of the same algorithm, kept
+as the readable reference; :mod:`multileg_ros.core.dense` is the paper's matrix form.
+"""
+
+import math
+
+import numba
+import numpy as np
+
+__all__ = ['PHYSICAL_FIELDS', 'WORK_COLUMNS', 'physical_array', 'new_workspace',
+           'chain_accelerations', 'state_derivative', 'wave_forces_into', 'accelerations',
+           'first_non_finite']
+
+#: Order of the physical parameters in the array the kernel takes.
+PHYSICAL_FIELDS = ('mass', 'yaw_inertia', 'link_length', 'spring_stiffness',
+                   'damper_coefficient', 'drag_along', 'drag_across')
+
+# Columns of the workspace, one row per link (per joint for the joint columns).
+COS, SIN, LOAD_X, LOAD_Y, TORQUE = 0, 1, 2, 3, 4
+# Inverse of the eliminated diagonal block (symmetric 2x2), eliminated right-hand side, and
+# the joint force, for joint j in row j.
+PIVOT_XX, PIVOT_XY, PIVOT_YY, ELIM_X, ELIM_Y, FORCE_X, FORCE_Y = 5, 6, 7, 8, 9, 10, 11
+WORK_COLUMNS = 12
+
+jit = numba.njit(cache=True, nogil=True, error_model='numpy')
+
+
+def physical_array(params):
+    """The kernel's parameter array of a :class:`~multileg_ros.core.model.ChainParameters`.
+
+    Returns
+    -------
+    numpy.ndarray, shape (7,)
+        In the order of :data:`PHYSICAL_FIELDS`.
+    """
+    physical = np.array([getattr(params, name) for name in PHYSICAL_FIELDS], dtype=np.float64)
+    physical.flags.writeable = False
+    return physical
+
+
+@jit
+def new_workspace(n_links):
+    """Scratch memory for one body's evaluations, shape ``(n_links, WORK_COLUMNS)``."""
+    return np.empty((n_links, WORK_COLUMNS))
+
+
+@jit
+def link_kinematics_and_loads(q, qd, forces, physical, work):
+    """Stage 1: axes, COM velocities and the external force on each link (world frame).
+
+    The load on link i is its leg force ``f_i`` along the axis minus the anisotropic drag of
+    its COM velocity: ``c_x`` along the axis, ``c_y`` across it.
+    """
+    n_links = forces.shape[0]
+    half = 0.5 * physical[2]
+    length = physical[2]
+    drag_along = physical[5]
+    drag_across = physical[6]
+    # Velocity of the front end of the current link, starting at the head point.
+    front_vx = qd[0]
+    front_vy = qd[1]
+    for i in range(n_links):
+        cos_t = math.cos(q[2 + i])
+        sin_t = math.sin(q[2 + i])
+        omega = qd[2 + i]
+        # COM = front end - (l/2) t, and dt/dtheta = n = (-sin, cos).
+        com_vx = front_vx + half * omega * sin_t
+        com_vy = front_vy - half * omega * cos_t
+        along = cos_t * com_vx + sin_t * com_vy
+        across = cos_t * com_vy - sin_t * com_vx
+        force_along = forces[i] - drag_along * along
+        force_across = -drag_across * across
+        work[i, COS] = cos_t
+        work[i, SIN] = sin_t
+        work[i, LOAD_X] = force_along * cos_t - force_across * sin_t
+        work[i, LOAD_Y] = force_along * sin_t + force_across * cos_t
+        front_vx += length * omega * sin_t
+        front_vy -= length * omega * cos_t
+
+
+@jit
+def spring_damper_torques(q, qd, physical, work):
+    """Stage 2: net torque of the joint springs and dampers on each link.
+
+    Joint j (between links j and j+1) pulls ``phi_j = theta_j - theta_{j+1}`` back with
+    ``k phi_j + d phi_dot_j``: on link j it acts as ``-(k phi_j + d phi_dot_j)``, on link j+1
+    as the opposite.
+    """
+    n_links = work.shape[0]
+    stiffness = physical[3]
+    damping = physical[4]
+    behind = 0.0  # torque of the joint in front of link i on link i-1
+    for i in range(n_links):
+        if i < n_links - 1:
+            ahead = (stiffness * (q[3 + i] - q[2 + i]) + damping * (qd[3 + i] - qd[2 + i]))
+        else:
+            ahead = 0.0
+        work[i, TORQUE] = ahead - behind
+        behind = ahead
+
+
+@jit
+def solve_joint_forces(qd, physical, work):
+    """Stage 3: the joint forces ``lambda_j`` (link j+1 on link j at joint j).
+
+    Differentiating the joint constraints twice and eliminating the link accelerations gives
+    ``sum_k A_jk lambda_k = b_j`` with 2x2 blocks, symmetric positive definite:
+
+    - ``A_jj = 2/m + w (P_j + P_{j+1})`` and ``A_j,j+1 = A_j+1,j = U_j = -1/m + w P_{j+1}``,
+      with ``w = (l/2)^2 / I`` and ``P_i = n_i n_i^T`` the projector on link i's lateral axis;
+    - ``b_j = g_j + g_{j+1} + (F_{j+1} - F_j) / m``, with
+      ``g_i = (l/2) (tau_i / I n_i - omega_i^2 t_i)`` and ``F_i`` the load of stage 1.
+
+    Forward sweep (joint 1 to N-1): ``S_j = A_jj - U_{j-1} S_{j-1}^{-1} U_{j-1}`` and
+    ``y_j = b_j - U_{j-1} S_{j-1}^{-1} y_{j-1}``, storing ``S_j^{-1}`` and ``y_j``.
+    Back sweep (N-1 to 1): ``lambda_j = S_j^{-1} (y_j - U_j lambda_{j+1})``.
+    """
+    n_joints = work.shape[0] - 1
+    inv_mass = 1.0 / physical[0]
+    inv_inertia = 1.0 / physical[1]
+    half = 0.5 * physical[2]
+    weight = half * half * inv_inertia
+    z_x = 0.0  # S_{j-1}^{-1} y_{j-1}
+    z_y = 0.0
+    # S_{j-1}^{-1}, symmetric
+    inv_xx = 0.0
+    inv_xy = 0.0
+    inv_yy = 0.0
+    for j in range(n_joints):
+        cos_a, sin_a = work[j, COS], work[j, SIN]
+        cos_b, sin_b = work[j + 1, COS], work[j + 1, SIN]
+        omega_a, omega_b = qd[2 + j], qd[3 + j]
+        alpha_a = work[j, TORQUE] * inv_inertia
+        alpha_b = work[j + 1, TORQUE] * inv_inertia
+        rhs_x = (half * (-alpha_a * sin_a - omega_a * omega_a * cos_a
+                         - alpha_b * sin_b - omega_b * omega_b * cos_b)
+                 + inv_mass * (work[j + 1, LOAD_X] - work[j, LOAD_X]))
+        rhs_y = (half * (alpha_a * cos_a - omega_a * omega_a * sin_a
+                         + alpha_b * cos_b - omega_b * omega_b * sin_b)
+                 + inv_mass * (work[j + 1, LOAD_Y] - work[j, LOAD_Y]))
+        diag_xx = 2.0 * inv_mass + weight * (sin_a * sin_a + sin_b * sin_b)
+        diag_yy = 2.0 * inv_mass + weight * (cos_a * cos_a + cos_b * cos_b)
+        diag_xy = -weight * (sin_a * cos_a + sin_b * cos_b)
+        if j > 0:
+            # U_{j-1} couples joints j-1 and j through link j (row j of the workspace).
+            u_xx = weight * sin_a * sin_a - inv_mass
+            u_yy = weight * cos_a * cos_a - inv_mass
+            u_xy = -weight * sin_a * cos_a
+            # M = S^{-1} U, then S_j = A_jj - U M and y_j = b_j - U z.
+            m_xx = inv_xx * u_xx + inv_xy * u_xy
+            m_xy = inv_xx * u_xy + inv_xy * u_yy
+            m_yx = inv_xy * u_xx + inv_yy * u_xy
+            m_yy = inv_xy * u_xy + inv_yy * u_yy
+            diag_xx -= u_xx * m_xx + u_xy * m_yx
+            diag_xy -= u_xx * m_xy + u_xy * m_yy
+            diag_yy -= u_xy * m_xy + u_yy * m_yy
+            rhs_x -= u_xx * z_x + u_xy * z_y
+            rhs_y -= u_xy * z_x + u_yy * z_y
+        inv_det = 1.0 / (diag_xx * diag_yy - diag_xy * diag_xy)
+        inv_xx = diag_yy * inv_det
+        inv_xy = -diag_xy * inv_det
+        inv_yy = diag_xx * inv_det
+        work[j, PIVOT_XX] = inv_xx
+        work[j, PIVOT_XY] = inv_xy
+        work[j, PIVOT_YY] = inv_yy
+        work[j, ELIM_X] = rhs_x
+        work[j, ELIM_Y] = rhs_y
+        z_x = inv_xx * rhs_x + inv_xy * rhs_y
+        z_y = inv_xy * rhs_x + inv_yy * rhs_y
+    force_x = 0.0  # lambda_{j+1}
+    force_y = 0.0
+    for j in range(n_joints - 1, -1, -1):
+        rest_x = work[j, ELIM_X]
+        rest_y = work[j, ELIM_Y]
+        if j < n_joints - 1:
+            cos_b, sin_b = work[j + 1, COS], work[j + 1, SIN]
+            u_xx = weight * sin_b * sin_b - inv_mass
+            u_yy = weight * cos_b * cos_b - inv_mass
+            u_xy = -weight * sin_b * cos_b
+            rest_x -= u_xx * force_x + u_xy * force_y
+            rest_y -= u_xy * force_x + u_yy * force_y
+        force_x = work[j, PIVOT_XX] * rest_x + work[j, PIVOT_XY] * rest_y
+        force_y = work[j, PIVOT_XY] * rest_x + work[j, PIVOT_YY] * rest_y
+        work[j, FORCE_X] = force_x
+        work[j, FORCE_Y] = force_y
+
+
+@jit
+def link_accelerations(qd, physical, work, out):
+    """Stage 4: ``q_ddot`` from each link's Newton-Euler equations and the joint forces.
+
+    ``I theta_ddot_i = tau_i - (l/2) n_i . (lambda_i + lambda_{i-1})``; the head point
+    accelerates as link 1's COM plus ``(l/2) (theta_ddot_1 n_1 - omega_1^2 t_1)``.
+    """
+    n_links = work.shape[0]
+    inv_mass = 1.0 / physical[0]
+    inv_inertia = 1.0 / physical[1]
+    half = 0.5 * physical[2]
+    front_x = 0.0  # lambda_{i-1}: zero at the head
+    front_y = 0.0
+    for i in range(n_links):
+        if i < n_links - 1:
+            rear_x = work[i, FORCE_X]
+            rear_y = work[i, FORCE_Y]
+        else:
+            rear_x = 0.0
+            rear_y = 0.0
+        cos_t = work[i, COS]
+        sin_t = work[i, SIN]
+        lateral = cos_t * (rear_y + front_y) - sin_t * (rear_x + front_x)
+        out[2 + i] = inv_inertia * (work[i, TORQUE] - half * lateral)
+        front_x = rear_x
+        front_y = rear_y
+    cos_t = work[0, COS]
+    sin_t = work[0, SIN]
+    omega_sq = qd[2] * qd[2]
+    alpha = out[2]
+    head_x = inv_mass * (work[0, LOAD_X] + work[0, FORCE_X]) - half * (alpha * sin_t
+                                                                        + omega_sq * cos_t)
+    head_y = inv_mass * (work[0, LOAD_Y] + work[0, FORCE_Y]) + half * (alpha * cos_t
+                                                                        - omega_sq * sin_t)
+    out[0] = head_x
+    out[1] = head_y
+
+
+@jit
+def chain_accelerations(q, qd, forces, physical, work, out):
+    """Generalised accelerations of one body, written to ``out``.
+
+    Parameters
+    ----------
+    q, qd : ndarray, shape (N+2,)
+        ``[x_h, y_h, theta_1 ... theta_N]`` and its rates.
+    forces : ndarray, shape (N,)
+        Leg force on each link's COM along its axis, pointing forward.
+    physical : ndarray, shape (7,)
+        :func:`physical_array`.
+    work : ndarray, shape (N, WORK_COLUMNS)
+        Scratch memory (:func:`new_workspace`).
+    out : ndarray, shape (N+2,)
+    """
+    link_kinematics_and_loads(q, qd, forces, physical, work)
+    spring_damper_torques(q, qd, physical, work)
+    solve_joint_forces(qd, physical, work)
+    link_accelerations(qd, physical, work, out)
+
+
+@jit
+def state_derivative(state, forces, physical, work, out):
+    """``d/dt [q, qd] = [qd, q_ddot]`` of one body, written to ``out`` (shape ``2 (N+2)``)."""
+    n_coordinates = state.shape[0] // 2
+    out[:n_coordinates] = state[n_coordinates:]
+    chain_accelerations(state[:n_coordinates], state[n_coordinates:], forces, physical, work,
+                        out[n_coordinates:])
+
+
+@jit
+def wave_forces_into(wave, time, out):
+    """``f_i = a sin(2 pi t / T + i lag) + b`` for links i = 1 ... N, written to ``out``.
+
+    ``wave`` is ``[a, b, T, lag]`` (amplitude, offset, period, phase lag per link).
+    """
+    amplitude, offset, period, lag = wave[0], wave[1], wave[2], wave[3]
+    phase = 2.0 * math.pi * time / period
+    for i in range(out.shape[0]):
+        out[i] = amplitude * math.sin(phase + (i + 1) * lag) + offset
+
+
+@jit
+def first_non_finite(values):
+    """Index of the first entry that is NaN or infinite, or -1."""
+    for i in range(values.shape[0]):
+        if not math.isfinite(values[i]):
+            return i
+    return -1
+
+
+def accelerations(q, qd, forces, params, out=None, work=None):
+    """``q_ddot`` of one body from Python: :func:`chain_accelerations` with its arrays made.
+
+    Parameters
+    ----------
+    q, qd : array_like, shape (N+2,)
+    forces : array_like, shape (N,) or scalar
+    params : multileg_ros.core.model.ChainParameters
+    out : ndarray, shape (N+2,), optional
+    work : ndarray, optional
+        A workspace to reuse between calls (:func:`new_workspace`).
+
+    Returns
+    -------
+    numpy.ndarray, shape (N+2,)
+    """
+    n_links = params.n_links
+    forces = np.asarray(forces, dtype=np.float64)
+    if forces.ndim == 0:
+        forces = np.full(n_links, float(forces))
+    out = np.empty(n_links + 2) if out is None else out
+    work = new_workspace(n_links) if work is None else work
+    chain_accelerations(np.asarray(q, dtype=np.float64), np.asarray(qd, dtype=np.float64),
+                        forces, params.physical, work, out)
+    return out

@@ -1,0 +1,158 @@
+"""The compiled kernel against the numpy reference, the paper's dense form and scipy."""
+
+import numba
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from multileg_ros.core import integrators, kernel, model
+from multileg_ros.core.dense import accelerations_dense, equation_of_motion_matrices
+from multileg_ros.core.gaits import make_gait, wave_array, WaveGait
+from multileg_ros.core.model import ChainParameters
+from multileg_ros.core.simulation import initial_state, simulate, simulate_batch, simulate_many
+
+UNUSUAL_BODY = dict(mass=1.3, yaw_inertia=0.2, link_length=0.8, spring_stiffness=1.7,
+                    damper_coefficient=0.4, drag_along=0.6, drag_across=7.0)
+
+
+def walking_state(rng, n_links):
+    """Head anywhere, bends of a few tenths of a radian per joint, any rates and forces."""
+    q = np.concatenate((rng.normal(size=2), np.cumsum(0.3 * rng.normal(size=n_links))))
+    return q, rng.normal(size=n_links + 2), rng.normal(size=n_links)
+
+
+@pytest.mark.parametrize('n_links', [2, 3, 10, 57, 200])
+@pytest.mark.parametrize('body', [{}, UNUSUAL_BODY])
+def test_compiled_equals_numpy_and_dense(n_links, body):
+    """1e-12 relative to the largest acceleration against the numpy O(N) reference; against
+    the dense form too, or the dense form's own rounding where that is larger: forming H and
+    solving it loses about eps * cond(H) (seen: at most 0.44 eps cond(H); cond(H) ~ 1e5 at
+    N = 200, where a curled body gives ~1e-10)."""
+    rng = np.random.default_rng(n_links)
+    params = ChainParameters(n_links=n_links, **body)
+    work = kernel.new_workspace(n_links)
+    for _ in range(4):
+        q, qd, forces = walking_state(rng, n_links)
+        compiled = kernel.accelerations(q, qd, forces, params, work=work)
+        reference = model.accelerations(q, qd, forces, params)
+        dense = accelerations_dense(q, qd, forces, params)
+        scale = np.max(np.abs(reference))
+        np.testing.assert_allclose(compiled, reference, rtol=0, atol=1e-12 * scale)
+        mass_matrix = equation_of_motion_matrices(q, qd, params)['H']
+        dense_rounding = np.finfo(float).eps * np.linalg.cond(mass_matrix)
+        np.testing.assert_allclose(compiled, dense, rtol=0,
+                                   atol=max(1e-12, dense_rounding) * scale)
+
+
+def test_kernel_wave_is_the_gaits_wave():
+    gait = WaveGait(0.7, 1.3, 4.5, -0.9)
+    out = np.empty(12)
+    for t in (0.0, 1.234, 599.99):
+        kernel.wave_forces_into(wave_array([gait])[0], t, out)
+        np.testing.assert_array_equal(out, gait.forces(t, 12))
+
+
+def test_first_non_finite_names_the_entry():
+    values = np.zeros(5)
+    assert kernel.first_non_finite(values) == -1
+    values[3] = np.inf
+    values[4] = np.nan
+    assert kernel.first_non_finite(values) == 3
+
+
+def wave_rhs(gait, params):
+    """The plain right-hand side a user would hand solve_ivp: numpy O(N) dynamics."""
+    def rhs(t, y):
+        n = params.n_coordinates
+        return np.concatenate((y[n:], model.accelerations(y[:n], y[n:],
+                                                          gait.forces(t, params.n_links),
+                                                          params)))
+    return rhs
+
+
+@pytest.mark.parametrize('rtol, atol, tolerance', [(1e-10, 1e-12, 1e-10), (1e-3, 1e-6, 1e-6)])
+def test_dormand_prince_is_solve_ivp_rk45_per_body(rtol, atol, tolerance):
+    params = ChainParameters()
+    gait_list = [make_gait(name) for name in ('constant', 'direct', 'retrograde')]
+    time = np.arange(0.0, 40.0 + 1e-9, 0.05)
+    state0 = initial_state(params, perturbation=1e-3)
+    states0 = np.tile(state0, (3, 1))
+    out = np.empty((len(time), 3, state0.size))
+    status = np.empty(3, dtype=np.int64)
+    evaluations = np.empty(3, dtype=np.int64)
+    integrators.dopri_batch(states0, wave_array(gait_list), 0.0, time, rtol, atol,
+                            params.physical, out, status, evaluations)
+    assert not status.any()
+    for body, gait in enumerate(gait_list):
+        scipy_run = solve_ivp(wave_rhs(gait, params), (0.0, time[-1]), state0, method='RK45',
+                              t_eval=time, rtol=rtol, atol=atol)
+        assert evaluations[body] == scipy_run.nfev
+        np.testing.assert_allclose(out[:, body], scipy_run.y.T, rtol=0, atol=tolerance)
+
+
+def test_simulate_many_is_simulate_per_body():
+    params = ChainParameters(n_links=7)
+    gait_list = [make_gait('direct'), make_gait('retrograde', period=4.0)]
+    together = simulate_many(params, gait_list, 30.0, perturbation=1e-3)
+    for gait, result in zip(gait_list, together):
+        alone = simulate(params, gait, 30.0, perturbation=1e-3)
+        np.testing.assert_array_equal(result.q, alone.q)
+        assert result.gait_name == gait.name
+
+
+@pytest.fixture
+def restore_threads():
+    threads = numba.get_num_threads()
+    yield
+    numba.set_num_threads(threads)
+
+
+@pytest.mark.parametrize('method', ['rk4', 'RK45'])
+def test_batch_equals_bodies_one_by_one_bitwise_with_1_and_2_threads(method, restore_threads):
+    from multileg_ros.core.simulation import integrate_waves, sample_times
+    params = ChainParameters(n_links=8)
+    lags = np.linspace(-3.0, 3.0, 7)
+    gait_list = [WaveGait(phase_lag=lag) for lag in lags]
+    states0 = np.stack([initial_state(params, perturbation=1e-3, seed=s) for s in range(7)])
+    time = sample_times(20.0, 0.1)
+    runs = {}
+    for threads in (1, 2):
+        numba.set_num_threads(threads)
+        runs[threads] = integrate_waves(params, gait_list, states0, time, method)
+    alone = np.stack([integrate_waves(params, [g], s[None], time, method)[:, 0]
+                      for g, s in zip(gait_list, states0)], axis=1)
+    assert np.max(np.abs(runs[1][-1, :, 2:10])) > 1e-3
+    np.testing.assert_array_equal(runs[1], runs[2])
+    np.testing.assert_array_equal(runs[1], alone)
+
+
+def test_rk4_batch_is_a_plain_rk4_of_the_reference_dynamics():
+    """Fixed-step RK4 written out in numpy on the reference dynamics, for three bodies."""
+    params = ChainParameters(n_links=5)
+    gait_list = [make_gait('direct'), make_gait('constant'), make_gait('retrograde')]
+    step, n_steps = 0.01, 300
+    result = simulate_batch(params, gait_list, n_steps * step, step=step, output_interval=1.0,
+                            perturbation=1e-2)
+
+    def derivative(t, y, gait):
+        return np.concatenate((y[7:], model.accelerations(y[:7], y[7:],
+                                                          gait.forces(t, 5), params)))
+    for body, gait in enumerate(gait_list):
+        y = initial_state(params, perturbation=1e-2, seed=body)
+        for k in range(n_steps):
+            t = k * step
+            k1 = derivative(t, y, gait)
+            k2 = derivative(t + step / 2, y + step / 2 * k1, gait)
+            k3 = derivative(t + step / 2, y + step / 2 * k2, gait)
+            k4 = derivative(t + step, y + step * k3, gait)
+            y = y + step / 6 * (k1 + 2 * (k2 + k3) + k4)
+        np.testing.assert_allclose(result.final_state[body], y, rtol=0, atol=1e-12)
+
+
+def test_non_finite_run_is_an_error_naming_the_body():
+    params = ChainParameters(n_links=4)
+    gait_list = [make_gait('constant'), make_gait('constant', offset=1e308)]
+    with pytest.raises(RuntimeError, match='body 1'):
+        simulate_batch(params, gait_list, 5.0)
+    with pytest.raises(RuntimeError, match='body 1 failed'):
+        simulate_many(params, gait_list, 5.0)
