@@ -47,6 +47,7 @@ setup(
             'sim_node = multileg_ros.ros.sim_node:main',
             'gait_node = multileg_ros.ros.gait_node:main',
             'bag_recorder = multileg_ros.ros.bag_recorder:main',
+            'walk = multileg_ros.ros.walk:main',
         ],
     },
 )

@@ -84,6 +84,35 @@ def test_lock_step_matches_offline_zero_order_hold(participant, domain_id):
     np.testing.assert_allclose(published, expected, rtol=0, atol=1e-9)
 
 
+def test_walk_runs_both_nodes_in_one_process_like_two(participant, domain_id, tmp_path):
+    """walk hosts sim_node and gait_node on one executor: every step of the lock-step run
+    equals the offline zero-order-hold run, and the process ends by itself at the duration."""
+    import yaml
+    from geometry_msgs.msg import TwistStamped
+    params_file = tmp_path / 'walk.yaml'
+    params_file.write_text(yaml.safe_dump({
+        'sim_node': {'ros__parameters': {'lock_step': True, 'duration': 20.0,
+                                         'wait_for_subscribers': 1}},
+        'gait_node': {'ros__parameters': {'gait': 'direct', 'lock_step': True}}}))
+    walk = start_console_script('walk', {}, domain_id, ['--params-file', str(params_file)])
+    try:
+        joints = collect(participant, JointState, 'joint_states')
+        collect(participant, PoseStamped, 'head_pose')
+        collect(participant, TwistStamped, 'head_twist')
+        participant.spin_until(lambda: walk.poll() is not None, 60.0, 'walk to end by itself')
+        participant.spin_for(0.5)
+    finally:
+        status, log = stop(walk)
+    assert status == 0, log
+    assert 'gait_node' in log and 'reached duration 20 s' in log
+    stamps = np.array([conversions.time_ns_of(m.header.stamp) for m in joints])
+    np.testing.assert_array_equal(stamps, np.arange(2001) * 10 ** 7)
+    offline = simulate(ChainParameters(), make_gait('direct'), 20.0, method='rk4', step=0.01,
+                       hold_interval=0.01, output_interval=0.01, perturbation=1e-9, seed=0)
+    np.testing.assert_allclose(np.array([m.position for m in joints]), offline.joint_angles,
+                               rtol=0, atol=1e-9)
+
+
 def test_gait_switch_by_parameter_and_refusal(participant, domain_id):
     gait = start_console_script('gait_node', {'gait': 'constant', 'publish_rate': 50.0},
                                 domain_id)

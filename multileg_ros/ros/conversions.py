@@ -1,8 +1,13 @@
 """Message <-> array conversion for the nodes, in one place.
 
 Times are integer nanoseconds throughout; the frames follow REP-105 (``odom`` world frame).
+Each ``*_msg`` function builds a message, or refills the one given as ``msg``: a publisher
+that sends at a high rate keeps one message per topic (``publish`` copies it at once), and
+float arrays go in as ``array('d')``, which the message setters take without checking every
+element.
 """
 
+from array import array
 import math
 
 import numpy as np
@@ -20,10 +25,19 @@ WORLD_FRAME = 'odom'
 NANOSECONDS = 1_000_000_000
 
 
-def time_msg(time_ns):
+def float_array(values):
+    """``array('d')`` of ``values``: what a float64 sequence field takes without checks."""
+    return array('d', np.ascontiguousarray(values, dtype=np.float64).tobytes())
+
+
+def time_msg(time_ns, msg=None):
     """``builtin_interfaces/Time`` from integer nanoseconds."""
     seconds, nanoseconds = divmod(int(time_ns), NANOSECONDS)
-    return Time(sec=seconds, nanosec=nanoseconds)
+    if msg is None:
+        return Time(sec=seconds, nanosec=nanoseconds)
+    msg.sec = seconds
+    msg.nanosec = nanoseconds
+    return msg
 
 
 def time_ns_of(stamp):
@@ -31,24 +45,31 @@ def time_ns_of(stamp):
     return stamp.sec * NANOSECONDS + stamp.nanosec
 
 
-def clock_msg(time_ns):
-    return Clock(clock=time_msg(time_ns))
-
-
-def joint_state_msg(time_ns, names, positions, velocities, efforts):
-    """``sensor_msgs/JointState`` with parallel name/position/velocity/effort arrays."""
-    msg = JointState()
-    msg.header.stamp = time_msg(time_ns)
-    msg.name = list(names)
-    msg.position = np.asarray(positions, dtype=float).tolist()
-    msg.velocity = np.asarray(velocities, dtype=float).tolist()
-    msg.effort = np.asarray(efforts, dtype=float).tolist()
+def clock_msg(time_ns, msg=None):
+    msg = Clock() if msg is None else msg
+    time_msg(time_ns, msg.clock)
     return msg
 
 
-def head_pose_msg(time_ns, x, y, yaw, frame_id=WORLD_FRAME):
-    msg = PoseStamped()
-    msg.header.stamp = time_msg(time_ns)
+def joint_state_msg(time_ns, names, positions, velocities, efforts, msg=None):
+    """``sensor_msgs/JointState`` with parallel name/position/velocity/effort arrays.
+
+    With ``msg`` given, its names are kept when they equal ``names`` already.
+    """
+    if msg is None:
+        msg = JointState()
+    if len(msg.name) != len(names) or list(msg.name) != list(names):
+        msg.name = list(names)
+    time_msg(time_ns, msg.header.stamp)
+    msg.position = float_array(positions)
+    msg.velocity = float_array(velocities)
+    msg.effort = float_array(efforts)
+    return msg
+
+
+def head_pose_msg(time_ns, x, y, yaw, frame_id=WORLD_FRAME, msg=None):
+    msg = PoseStamped() if msg is None else msg
+    time_msg(time_ns, msg.header.stamp)
     msg.header.frame_id = frame_id
     msg.pose.position.x = float(x)
     msg.pose.position.y = float(y)
@@ -62,9 +83,9 @@ def yaw_of(orientation):
     return 2.0 * math.atan2(orientation.z, orientation.w)
 
 
-def head_twist_msg(time_ns, vx, vy, yaw_rate, frame_id=WORLD_FRAME):
-    msg = TwistStamped()
-    msg.header.stamp = time_msg(time_ns)
+def head_twist_msg(time_ns, vx, vy, yaw_rate, frame_id=WORLD_FRAME, msg=None):
+    msg = TwistStamped() if msg is None else msg
+    time_msg(time_ns, msg.header.stamp)
     msg.header.frame_id = frame_id
     msg.twist.linear.x = float(vx)
     msg.twist.linear.y = float(vy)
@@ -72,11 +93,13 @@ def head_twist_msg(time_ns, vx, vy, yaw_rate, frame_id=WORLD_FRAME):
     return msg
 
 
-def forces_msg(forces):
+def forces_msg(forces, msg=None):
     """``std_msgs/Float64MultiArray`` of one force per link, head first."""
-    msg = Float64MultiArray()
-    msg.layout.dim = [MultiArrayDimension(label='links', size=len(forces), stride=len(forces))]
-    msg.data = np.asarray(forces, dtype=float).tolist()
+    msg = Float64MultiArray() if msg is None else msg
+    if not msg.layout.dim or msg.layout.dim[0].size != len(forces):
+        msg.layout.dim = [MultiArrayDimension(label='links', size=len(forces),
+                                              stride=len(forces))]
+    msg.data = float_array(forces)
     return msg
 
 

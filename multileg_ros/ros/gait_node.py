@@ -58,6 +58,7 @@ class GaitNode(Node):
         self.gait = gait_from_values(values)
         self.add_post_set_parameters_callback(self._on_parameters_set)
         self.publisher = self.create_publisher(Float64MultiArray, 'link_forces', COMMAND_QOS)
+        self.command_msg = Float64MultiArray()
         self.published = 0
         if values['lock_step']:
             self.pending_clock_ns = None
@@ -77,7 +78,7 @@ class GaitNode(Node):
 
     def publish_at(self, time_ns):
         forces = self.gait.forces(time_ns * 1e-9, self.n_links)
-        self.publisher.publish(conversions.forces_msg(forces))
+        self.publisher.publish(conversions.forces_msg(forces, self.command_msg))
         self.published += 1
 
     def _on_timer(self):

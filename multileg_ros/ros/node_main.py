@@ -26,29 +26,43 @@ def make_executor(context=None):
 
 
 def run_node(node_class, args=None, until=None):
-    """Run one node until shutdown, or until ``until(node)`` is true.
+    """Run one node until shutdown, or until ``until(node)`` is true (see :func:`run_nodes`)."""
+    return run_nodes((node_class,), args,
+                     None if until is None else (lambda nodes: until(nodes[0])))
+
+
+def run_nodes(node_classes, args=None, until=None):
+    """Run nodes in this process on one executor until shutdown, or ``until(nodes)``.
 
     A node that cannot start (bad parameters, missing configuration) is reported in one line
     on stderr with exit status 2; a normal end, Ctrl-C and SIGTERM give 0.
     """
     try:
         with rclpy.init(args=args):
+            nodes = []
             try:
-                node = node_class()
+                for node_class in node_classes:
+                    nodes.append(node_class())
             except START_ERRORS as error:
-                print(f'{getattr(node_class, "NODE_NAME", node_class.__name__)}: error: '
-                      f'{error}', file=sys.stderr)
+                name = getattr(node_class, 'NODE_NAME', node_class.__name__)
+                print(f'{name}: error: {error}', file=sys.stderr)
+                for node in nodes:
+                    node.destroy_node()
                 return 2
             executor = make_executor()
-            executor.add_node(node)
+            for node in nodes:
+                executor.add_node(node)
             try:
-                while rclpy.ok() and not (until is not None and until(node)):
+                while rclpy.ok() and not (until is not None and until(nodes)):
                     executor.spin_once(timeout_sec=0.1)
-                if rclpy.ok() and hasattr(node, 'drain'):
-                    node.drain()
+                if rclpy.ok():
+                    for node in nodes:
+                        if hasattr(node, 'drain'):
+                            node.drain()
             finally:
-                executor.remove_node(node)
-                node.destroy_node()
+                for node in nodes:
+                    executor.remove_node(node)
+                    node.destroy_node()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     return 0

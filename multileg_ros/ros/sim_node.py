@@ -135,6 +135,9 @@ class SimNode(Node):
         self.marker_pub = self.create_publisher(MarkerArray, 'body_markers', 10)
         self.clock_pub = (self.create_publisher(Clock, '/clock', CLOCK_QOS)
                           if self.owns_time else None)
+        # One message per topic, refilled before each publish.
+        self.joint_msg, self.applied_msg = JointState(), JointState()
+        self.pose_msg, self.twist_msg, self.clock_msg = PoseStamped(), TwistStamped(), Clock()
         self.create_subscription(Float64MultiArray, 'link_forces', self._on_command,
                                  COMMAND_QOS)
         self.create_service(Trigger, '~/reset', self._on_reset)
@@ -355,12 +358,12 @@ class SimNode(Node):
         sim = self.sim
         stamp = self._stamp_ns()
         positions, velocities, efforts = sim.joint_readout()
-        self.joint_pub.publish(conversions.joint_state_msg(stamp, self.joint_names, positions,
-                                                           velocities, efforts))
-        self.pose_pub.publish(conversions.head_pose_msg(stamp, *sim.head_pose(),
-                                                        frame_id=self.frame_id))
-        self.twist_pub.publish(conversions.head_twist_msg(stamp, *sim.head_velocity(),
-                                                          frame_id=self.frame_id))
+        self.joint_pub.publish(conversions.joint_state_msg(
+            stamp, self.joint_names, positions, velocities, efforts, self.joint_msg))
+        self.pose_pub.publish(conversions.head_pose_msg(
+            stamp, *sim.head_pose(), frame_id=self.frame_id, msg=self.pose_msg))
+        self.twist_pub.publish(conversions.head_twist_msg(
+            stamp, *sim.head_velocity(), frame_id=self.frame_id, msg=self.twist_msg))
         if self.marker_every and sim.step_index % self.marker_every == 0:
             self.marker_pub.publish(conversions.body_markers_msg(stamp, sim.link_endpoints(),
                                                                  self.frame_id))
@@ -370,7 +373,7 @@ class SimNode(Node):
     def _publish_applied_forces(self):
         """The force held from now on, stamped: the record that makes a bag's power exact."""
         self.applied_pub.publish(conversions.joint_state_msg(
-            self._stamp_ns(), self.link_names, (), (), self.sim.forces))
+            self._stamp_ns(), self.link_names, (), (), self.sim.forces, self.applied_msg))
 
     def drain(self, timeout_s=5.0):
         """Wait until subscribers have acknowledged what was published (before exiting)."""
@@ -386,7 +389,7 @@ class SimNode(Node):
 
     def _publish_clock(self):
         if self.clock_pub is not None:
-            self.clock_pub.publish(conversions.clock_msg(self._stamp_ns()))
+            self.clock_pub.publish(conversions.clock_msg(self._stamp_ns(), self.clock_msg))
 
 
 def main(args=None):
