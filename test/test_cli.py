@@ -96,13 +96,15 @@ def test_demo_records_bags_and_holds_the_claims(tmp_path):
     assert again.returncode == 2 and 'exist already' in again.stderr
 
 
-def test_run_starts_both_nodes_and_ctrl_c_ends_all_with_exit_0(tmp_path):
+@pytest.mark.parametrize('processes', [[], ['--one-process']], ids=['two', 'one'])
+def test_run_starts_both_nodes_and_ctrl_c_ends_all_with_exit_0(tmp_path, processes):
     import os
     import signal
     import time
     domain = fresh_domain_id()
     process = subprocess.Popen([str(BIN / 'multileg'), 'run', '--gait', 'direct',
-                                '--real-time-factor', '5', '--domain-id', str(domain)],
+                                '--real-time-factor', '5', '--domain-id', str(domain)]
+                               + processes,
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                                start_new_session=True)
     time.sleep(5.0)
@@ -115,8 +117,9 @@ def test_run_starts_both_nodes_and_ctrl_c_ends_all_with_exit_0(tmp_path):
     assert 'Traceback' not in output
 
 
-def test_run_with_duration_ends_by_itself(tmp_path):
+@pytest.mark.parametrize('processes', [[], ['--one-process']], ids=['two', 'one'])
+def test_run_with_duration_ends_by_itself(tmp_path, processes):
     result = multileg('run', '--gait', 'retrograde', '--duration', '5', '--lock-step',
-                      '--domain-id', fresh_domain_id(), timeout=120)
+                      '--domain-id', fresh_domain_id(), *processes, timeout=120)
     assert result.returncode == 0, result.stderr
     assert 'reached duration 5 s after publishing 501 states' in result.stderr

@@ -91,22 +91,23 @@ class _GaitRun:
                 {'output': str(self.bag), 'label': self.gait, 'use_sim_time': True},
                 env=env, stdout=log, stderr=subprocess.STDOUT)
             steps = args.steps_per_command
-            sim, gait_node = sim_and_gait(
+            nodes = sim_and_gait(
                 self.gait, args.t_end, 0.0, True, args.n_links, args.perturbation,
                 extra_sim_parameters={'integration_step': DEMO_STEP, 'steps_per_command': steps,
                                       'publish_rate': 1.0 / (steps * DEMO_STEP),
                                       'wait_for_subscribers': 1, 'seed': args.seed},
-                env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+                one_process=args.one_process, env=env, stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT)
+            sim = nodes[0]
             relay = threading.Thread(target=self._relay, args=(sim, log), daemon=True)
             relay.start()
-            nodes = [sim, gait_node, recorder]
+            nodes.append(recorder)
             first = None
             try:
                 first = processes.wait_for_first_exit(nodes)
             finally:
                 statuses = {sim.name: sim.wait() if first is sim else sim.stop()}
-                statuses[gait_node.name] = gait_node.stop()
-                statuses[recorder.name] = recorder.stop()
+                statuses.update({node.name: node.stop() for node in nodes[1:]})
             relay.join(5.0)
         failed = {name: status for name, status in statuses.items() if status != 0}
         if first is not sim or failed:
@@ -186,6 +187,8 @@ def register(commands):
     demo.add_argument('--n-links', type=int, default=10)
     demo.add_argument('--steps-per-command', type=int, default=5,
                       help=f'integration steps of {DEMO_STEP} per gait command')
+    demo.add_argument('--one-process', action='store_true',
+                      help='sim_node and gait_node of each gait in one process (walk)')
     demo.add_argument('--jobs', type=int, choices=(1, 2, 3), default=2,
                       help='gaits recorded at once, each on its own ROS domain')
     demo.add_argument('--domain-id', type=int, default=None,

@@ -9,7 +9,10 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
+
+import yaml
 
 DISCOVERY_RANGE = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
 
@@ -38,6 +41,15 @@ def parameter_arguments(parameters):
     return args
 
 
+def write_params_file(node_parameters):
+    """A temporary ROS parameters file with one ``ros__parameters`` section per node."""
+    document = {node: {'ros__parameters': values} for node, values in node_parameters.items()}
+    with tempfile.NamedTemporaryFile('w', prefix='multileg_', suffix='.yaml',
+                                     delete=False) as stream:
+        yaml.safe_dump(document, stream)
+    return stream.name
+
+
 class NodeProcess:
     """One node in a child process.
 
@@ -49,12 +61,20 @@ class NodeProcess:
         ROS parameters passed as ``-p name:=value``.
     extra_args : list of str
         Further arguments after the parameters (e.g. ``--params-file F``).
+    node_parameters : dict, optional
+        ``{node name: {parameter: value}}`` for a process that hosts several nodes: written
+        to a parameters file that is passed as ``--params-file`` and removed once the process
+        has ended.
     """
 
     def __init__(self, module, parameters=None, extra_args=(), env=None, stdout=None,
-                 stderr=None):
+                 stderr=None, node_parameters=None):
         command = [sys.executable, '-m', module]
         command += parameter_arguments(parameters or {}) + list(extra_args)
+        self.params_file = None
+        if node_parameters:
+            self.params_file = write_params_file(node_parameters)
+            command += ['--params-file', self.params_file]
         self.name = module.rsplit('.', 1)[-1]
         self.process = subprocess.Popen(command, env=env or ros_environment(), stdout=stdout,
                                         stderr=stderr, stdin=subprocess.DEVNULL)
@@ -67,16 +87,20 @@ class NodeProcess:
             self.process.send_signal(signal.SIGINT)
 
     def wait(self, timeout=None):
-        return self.process.wait(timeout)
+        status = self.process.wait(timeout)
+        if self.params_file is not None:
+            os.unlink(self.params_file)
+            self.params_file = None
+        return status
 
     def stop(self, timeout=10.0):
         """SIGINT, then SIGKILL after ``timeout``; returns the exit status."""
         self.interrupt()
         try:
-            return self.process.wait(timeout)
+            return self.wait(timeout)
         except subprocess.TimeoutExpired:
             self.process.kill()
-            return self.process.wait()
+            return self.wait()
 
 
 def stop_all(nodes, timeout=10.0):

@@ -7,10 +7,17 @@ from multileg_ros.cli.common import non_negative_float
 from multileg_ros.core import gaits
 
 
-
 def sim_and_gait(gait, duration, real_time_factor, lock_step, n_links, perturbation,
-                 extra_sim_parameters=None, env=None, stdout=None, stderr=None):
-    """Start sim_node and gait_node configured to work together; returns both processes."""
+                 extra_sim_parameters=None, one_process=False, env=None, stdout=None,
+                 stderr=None):
+    """Start sim_node and gait_node configured to work together.
+
+    Returns
+    -------
+    list of multileg_ros.cli.processes.NodeProcess
+        sim_node's process first (the run ends when it ends), then gait_node's; with
+        ``one_process``, the single ``walk`` process that hosts both.
+    """
     sim_parameters = {'duration': float(duration), 'real_time_factor': float(real_time_factor),
                       'lock_step': lock_step, 'n_links': n_links,
                       'perturbation': float(perturbation)}
@@ -22,17 +29,21 @@ def sim_and_gait(gait, duration, real_time_factor, lock_step, n_links, perturbat
                        'use_sim_time': follows_sim_time}
     if 'integration_step' in sim_parameters:
         gait_parameters['publish_rate'] = 1.0 / sim_parameters['integration_step']
-    sim = processes.NodeProcess('multileg_ros.ros.sim_node', sim_parameters, env=env,
-                                stdout=stdout, stderr=stderr)
-    gait_node = processes.NodeProcess('multileg_ros.ros.gait_node', gait_parameters, env=env,
-                                      stdout=stdout, stderr=stderr)
-    return sim, gait_node
+    if one_process:
+        return [processes.NodeProcess(
+            'multileg_ros.ros.walk', env=env, stdout=stdout, stderr=stderr,
+            node_parameters={'sim_node': sim_parameters, 'gait_node': gait_parameters})]
+    return [processes.NodeProcess(f'multileg_ros.ros.{name}', parameters, env=env,
+                                  stdout=stdout, stderr=stderr)
+            for name, parameters in (('sim_node', sim_parameters),
+                                     ('gait_node', gait_parameters))]
 
 
 def cmd_run(args):
     env = processes.ros_environment(args.domain_id)
     nodes = sim_and_gait(args.gait, args.duration, args.real_time_factor, args.lock_step,
-                         args.n_links, args.perturbation, env=env)
+                         args.n_links, args.perturbation, one_process=args.one_process,
+                         env=env)
     try:
         first = processes.wait_for_first_exit(nodes)
         statuses = processes.stop_all(nodes)
@@ -54,6 +65,8 @@ def register(commands):
                      help='1: wall clock, k: k times faster, 0: as fast as possible')
     run.add_argument('--lock-step', action='store_true',
                      help='deterministic: the simulator waits for each command')
+    run.add_argument('--one-process', action='store_true',
+                     help='both nodes in one process on one executor (walk)')
     run.add_argument('--n-links', type=int, default=10)
     run.add_argument('--perturbation', type=non_negative_float, default=1e-9)
     run.add_argument('--domain-id', type=int, default=None,
