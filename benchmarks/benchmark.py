@@ -1,14 +1,15 @@
-"""Speed of multileg_ros against the plain dense formulation, measured side by side.
+"""Speed of multileg_ros against the plain implementation a user would write, side by side.
 
 Run from the repository with the project's environment:
 
-    .venv/bin/python benchmarks/benchmark.py [--full] [--quick]
+    .venv/bin/python benchmarks/benchmark.py [--full] [--quick] [--no-ros]
 
-Every ratio is baseline time / project time, both measured in this process, the median of
-several repetitions.  The baseline is the paper's equation (1) as written: build H and the
-other matrices, then ``numpy.linalg.solve`` (``multileg_ros.core.dense``).  Long cases are
-measured on a shorter horizon and the ratio reported (per-step costs do not depend on it);
-``--full`` runs them at the stated size.
+Every ratio is baseline time / project time, both measured in this run; where a case is
+repeated, the median of alternating baseline/project pairs.  The yardstick (baseline a) is
+the careful plain dense form of ``baselines.py`` (vectorised numpy, one solve), driven by
+``solve_ivp`` or a plain Python RK4 loop.  For the record, the literal matrix form of the
+paper (b, ``multileg_ros.core.dense``) and the project's numpy O(N) reference (c,
+``multileg_ros.core.model``) are timed beside it.
 """
 
 import argparse
@@ -19,19 +20,25 @@ import re
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 
+import numba
 import numpy as np
 import scipy
 from scipy.integrate import solve_ivp
 
-from multileg_ros.core import model
+from baselines import DenseChain, rk4_run, wave_forces
+from multileg_ros.core import kernel, model
 from multileg_ros.core.dense import accelerations_dense
-from multileg_ros.core.gaits import GAIT_NAMES, make_gait
+from multileg_ros.core.gaits import GAIT_NAMES, make_gait, WaveGait
 from multileg_ros.core.model import ChainParameters
-from multileg_ros.core.simulation import initial_state, simulate, simulate_batch, simulate_many
+from multileg_ros.core.simulation import initial_state, simulate_batch, simulate_many
 
-ROWS = []
+REPOSITORY = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+# The last commit before the compiled kernel: "today" of the performance issue.
+BEFORE_KERNEL = 'f1302a7'
 
 
 def median_time(function, repeat, number=1):
@@ -45,9 +52,9 @@ def median_time(function, repeat, number=1):
 
 
 def paired(baseline, project, repeat, number=1, baseline_number=None):
-    """Alternate baseline and project runs so both see the same machine; medians.
+    """Alternate baseline and project runs so both see the same machine.
 
-    Returns (baseline time, project time, median of the per-pair ratios).
+    Returns the medians of the baseline times, the project times and the per-pair ratios.
     """
     pairs = []
     for _ in range(repeat):
@@ -58,92 +65,163 @@ def paired(baseline, project, repeat, number=1, baseline_number=None):
     return statistics.median(b), statistics.median(p), statistics.median(r)
 
 
-def report(case, baseline, project, target, unit='s', note='', ratio=None):
-    ratio = baseline / project if ratio is None else ratio
-    verdict = 'met' if ratio >= target else 'MISSED'
-    ROWS.append((case, baseline, project, ratio, target, verdict, unit, note))
-    print(f'{case:<46} {baseline:>11.4g} {project:>11.4g} {unit:<3} {ratio:>8.1f} '
-          f'{">= " + str(target):>7} {verdict:<7} {note}', flush=True)
+def row(case, baseline_name, baseline, project, unit, ratio=None, target=None, note='',
+        at_most=False):
+    """One line of the table; ``at_most``: the target is an upper bound on the ratio."""
+    if ratio is None and baseline is not None:
+        ratio = baseline / project
+    verdict = ''
+    if target is not None:
+        verdict = 'met' if (ratio <= target if at_most else ratio >= target) else 'MISSED'
+        target = f'{"<=" if at_most else ">="} {target:g}'
+    fmt = (lambda v: '' if v is None else f'{v:.4g}')
+    print(f'{case:<44} {baseline_name:<22} {fmt(baseline):>10} {fmt(project):>10} {unit:<4} '
+          f'{fmt(ratio):>8} {target or "":>8} {verdict:<7} {note}', flush=True)
 
 
 def random_state(n_links, rng):
-    q = np.zeros(n_links + 2)
-    q[2:] = np.cumsum(0.1 * rng.standard_normal(n_links))
-    return q, rng.standard_normal(n_links + 2), np.full(n_links, 1.1)
+    q = np.concatenate((rng.normal(size=2), np.cumsum(0.1 * rng.normal(size=n_links))))
+    return q, rng.normal(size=n_links + 2), np.full(n_links, 1.1)
+
+
+def check_baseline():
+    """The yardstick computes what the project computes (else no ratio means anything)."""
+    rng = np.random.default_rng(1)
+    for n_links in (10, 57):
+        q, qd, f = random_state(n_links, rng)
+        expected = kernel.accelerations(q, qd, f, ChainParameters(n_links=n_links))
+        got = DenseChain(n_links).accelerations(q, qd, f)
+        assert np.max(np.abs(got - expected)) <= 1e-10 * np.max(np.abs(expected)), n_links
 
 
 def bench_rhs(quick):
     rng = np.random.default_rng(0)
-    times = {}
+    project_times = {}
     for n_links in (10, 400, 800):
         params = ChainParameters(n_links=n_links)
+        chain = DenseChain(n_links)
         q, qd, f = random_state(n_links, rng)
-        number = 2000 if n_links == 10 else 50
+        number = 2000 if n_links == 10 else 200
+        base_number = 2000 if n_links == 10 else 5
         if quick:
-            number = max(5, number // 10)
+            number, base_number = max(20, number // 10), max(2, base_number // 2)
+
+        def project():
+            kernel.accelerations(q, qd, f, params)
         if n_links == 800:
-            # Paired with N = 400, for the scaling.
-            _, _, scaling = paired(lambda: model.accelerations(q, qd, f, params),
-                                   lambda: model.accelerations(q400, qd400, f400, p400), 7,
-                                   number)
-            times[800] = median_time(lambda: model.accelerations(q, qd, f, params), 7, number)
+            project_times[800] = median_time(project, 7, number)
             continue
-        dense_number = number if n_links == 10 else 3
-        baseline, project, ratio = paired(lambda: accelerations_dense(q, qd, f, params),
-                                          lambda: model.accelerations(q, qd, f, params), 7,
-                                          number, dense_number)
-        times[n_links] = project
-        if n_links == 400:
-            q400, qd400, f400, p400 = q, qd, f, params
-        report(f'right-hand side, N = {n_links}', baseline * 1e6, project * 1e6,
-               3 if n_links == 10 else 30, 'us', ratio=ratio)
-    verdict = 'met' if scaling <= 2.5 else 'MISSED'
-    print(f'{"time(N = 800) / time(N = 400), project":<46} {times[800] * 1e6:>11.4g} '
-          f'{times[400] * 1e6:>11.4g} us  {scaling:>8.2f} {"<= 2.5":>7} {verdict}', flush=True)
-    print('  (ratios: medians of alternating baseline/project runs)')
+        b, p, ratio = paired(lambda: chain.accelerations(q, qd, f), project, 7, number,
+                             base_number)
+        project_times[n_links] = p
+        row(f'right-hand side from Python, N = {n_links}', '(a) careful dense', b * 1e6,
+            p * 1e6, 'us', ratio, 10 if n_links == 10 else 300)
+        literal = median_time(lambda: accelerations_dense(q, qd, f, params), 3,
+                              base_number if n_links == 10 else 1)
+        row('', '(b) literal paper form', literal * 1e6, p * 1e6, 'us')
+        reference = median_time(lambda: model.accelerations(q, qd, f, params), 5, number)
+        row('', '(c) numpy O(N), project', reference * 1e6, p * 1e6, 'us')
+    scaling = project_times[800] / project_times[400]
+    row('time(N = 800) / time(N = 400), project', '', None, project_times[800] * 1e6, 'us',
+        scaling, 2.2, at_most=True)
 
 
-def bench_reproduction(full):
-    t_end = 600.0 if full else 120.0
+def bench_reproduction_integration(full):
+    """The three gaits, t = 0 ... 600, ode45 tolerances, samples every 0.05."""
+    t_end = 600.0
     params = ChainParameters()
     state0 = initial_state(params, perturbation=1e-9)
     sample = np.arange(0.0, t_end + 1e-9, 0.05)
+    chain = DenseChain()
+    gait_list = [make_gait(name) for name in GAIT_NAMES]
 
     def baseline():
-        for name in GAIT_NAMES:
-            gait = make_gait(name)
-
-            def rhs(t, x):
-                return np.concatenate((x[12:], accelerations_dense(
-                    x[:12], x[12:], gait.forces(t, 10), params)))
-            solve_ivp(rhs, (0.0, t_end), state0, method='RK45', t_eval=sample, rtol=1e-3,
+        for gait in gait_list:
+            wave = (gait.amplitude, gait.offset, gait.period, gait.phase_lag)
+            solve_ivp(lambda t, y: chain.derivative(y, wave_forces(t, 10, *wave)),
+                      (0.0, t_end), state0, method='RK45', t_eval=sample, rtol=1e-3,
                       atol=1e-6)
 
     def project():
-        simulate_many(params, [make_gait(name) for name in GAIT_NAMES], t_end,
-                      perturbation=1e-9)
+        simulate_many(params, gait_list, t_end, perturbation=1e-9)
 
-    b, p, ratio = paired(baseline, project, 3)
-    report(f'paper reproduction, 3 gaits, t = 0 ... {t_end:g}, ode45', b, p, 5, ratio=ratio)
+    b, p, ratio = paired(baseline, project, 3 if full else 1, 1)
+    row('integration: paper reproduction, 3 gaits,', '(a) + solve_ivp RK45', b, p, 's', ratio,
+        30)
+    print(f'{"  t = 0 ... 600, ode45 tolerances":<44}', flush=True)
 
 
-def bench_batch(full):
-    n_bodies = 1000
-    t_end = 600.0 if full else 3.0
+def run_seconds(command, env=None):
+    start = time.perf_counter()
+    subprocess.run(command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                   env=env)
+    return time.perf_counter() - start
+
+
+def bench_reproduce_process():
+    """Whole process, imports and figures included; cold = empty numba cache."""
+    with tempfile.TemporaryDirectory() as scratch:
+        scratch = Path(scratch)
+        plain = [sys.executable, str(Path(__file__).parent / 'plain_reproduction.py')]
+        project = [str(BIN / 'multileg'), 'reproduce']
+        cold_env = dict(os.environ, NUMBA_CACHE_DIR=str(scratch / 'empty_cache'))
+        cold = run_seconds(project + ['--out', str(scratch / 'cold')], cold_env)
+        run_seconds(project + ['--out', str(scratch / 'warm')])  # the cache in place
+        pairs = []
+        for k in range(3):
+            b = run_seconds(plain + ['--out', str(scratch / f'plain{k}')])
+            p = run_seconds(project + ['--out', str(scratch / f'warm{k}')])
+            pairs.append((b, p, b / p))
+        b, p, ratio = (statistics.median(values) for values in zip(*pairs))
+    row('whole process: multileg reproduce, warm', 'plain script', b, p, 's', ratio, 2.5,
+        note='benchmarks/plain_reproduction.py')
+    row('whole process: multileg reproduce, cold', 'plain script', b, cold, 's', b / cold,
+        note='first start: compiles the kernel (empty NUMBA_CACHE_DIR)')
+
+
+def bench_sweep(full):
+    """1000 bodies x 600 time units, N = 10, RK4 at 0.01, run at full size."""
+    n_bodies, t_end, step = 1000, 600.0, 0.01
     params = ChainParameters()
     lags = np.linspace(-np.pi, np.pi, n_bodies)
-    gait_list = [make_gait('direct', phase_lag=abs(lag)).with_values(phase_lag=lag)
-                 for lag in lags]
-    # One-by-one: the same RK4 on single bodies; a sample of bodies, scaled to all of them.
-    sample_bodies = 1000 if full else 10
-    scale = n_bodies / sample_bodies
-    one_by_one, batched, ratio = paired(
-        lambda: [simulate(params, g, t_end, method='rk4', perturbation=1e-6)
-                 for g in gait_list[:sample_bodies]],
-        lambda: simulate_batch(params, gait_list, t_end, perturbation=1e-6), 1 if full else 3)
-    note = '' if full else f'(t = 0 ... {t_end:g}; one-by-one from {sample_bodies} bodies)'
-    report(f'sweep, {n_bodies} bodies x {600:g} time units, N = 10', one_by_one * scale,
-           batched, 20, note=note, ratio=ratio * scale)
+    gait_list = [WaveGait(phase_lag=lag) for lag in lags]
+    start = time.perf_counter()
+    simulate_batch(params, gait_list, t_end, step=step, output_interval=0.1, perturbation=1e-6)
+    project = time.perf_counter() - start
+    # One by one with the plain RK4 loop: 10 bodies over t_end_sample, scaled up.
+    sample_bodies, t_sample = 10, (t_end if full else 6.0)
+    chain = DenseChain()
+    state0 = initial_state(params, perturbation=1e-6)
+    start = time.perf_counter()
+    for gait in gait_list[:sample_bodies]:
+        rk4_run(chain, state0, (gait.amplitude, gait.offset, gait.period, gait.phase_lag),
+                step, int(round(t_sample / step)))
+    baseline = (time.perf_counter() - start) * (n_bodies / sample_bodies) * (t_end / t_sample)
+    row(f'sweep: {n_bodies} bodies x {t_end:g}, N = 10', '(a) + Python RK4, 1 by 1',
+        baseline, project, 's', target=100,
+        note=f'project {project:.1f} s wall at full size; baseline from {sample_bodies} '
+             f'bodies x t = {t_sample:g}')
+
+
+def bench_sweep_command():
+    """``multileg sweep`` of 20 phase lags at t = 600 against the code before the kernel."""
+    arguments = ['sweep', '--axis', 'phase_lag=-3.1416:3.1416:20']
+    with tempfile.TemporaryDirectory() as scratch:
+        scratch = Path(scratch)
+        archive = subprocess.run(['git', '-C', str(REPOSITORY), 'archive', BEFORE_KERNEL],
+                                 capture_output=True)
+        if archive.returncode != 0:
+            print(f'  (sweep command: no git history with {BEFORE_KERNEL}; skipped)')
+            return
+        old_tree = scratch / 'before'
+        old_tree.mkdir()
+        subprocess.run(['tar', '-x', '-C', str(old_tree)], input=archive.stdout, check=True)
+        old_env = dict(os.environ, PYTHONPATH=str(old_tree))
+        before = run_seconds([sys.executable, '-m', 'multileg_ros.cli'] + arguments
+                             + ['--out', str(scratch / 'old')], old_env)
+        now = run_seconds([str(BIN / 'multileg')] + arguments + ['--out', str(scratch / 'new')])
+    row('whole process: multileg sweep, 20 lags, 600', f'project at {BEFORE_KERNEL}', before,
+        now, 's', target=5, note='the code before the kernel, run now')
 
 
 def ros_environment(domain_id):
@@ -155,28 +233,50 @@ def ros_environment(domain_id):
 LOG_TIME = re.compile(r'\[(\d+\.\d+)\]')
 
 
+def sim_real_time_factor(stderr, duration):
+    """Simulated seconds per wall second between the start and the end log lines."""
+    lines = stderr.splitlines()
+    start = float(LOG_TIME.search(next(line for line in lines if 'simulating' in line))[1])
+    end = float(LOG_TIME.search(next(line for line in lines if 'reached duration' in line))[1])
+    return duration / (end - start)
+
+
 def bench_lock_step(duration):
-    """Real-time factor of sim_node + gait_node in lock-step, one command per 0.01 step."""
+    """sim_node + gait_node in lock-step, one command per 0.01 step, as fast as they go."""
     env = ros_environment(90)
-    bin_dir = Path(sys.executable).parent
-    gait = subprocess.Popen([str(bin_dir / 'gait_node'), '--ros-args', '-p', 'gait:=direct',
+    gait = subprocess.Popen([str(BIN / 'gait_node'), '--ros-args', '-p', 'gait:=direct',
                              '-p', 'lock_step:=true'], env=env, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     try:
-        sim = subprocess.run([str(bin_dir / 'sim_node'), '--ros-args', '-p', 'lock_step:=true',
+        sim = subprocess.run([str(BIN / 'sim_node'), '--ros-args', '-p', 'lock_step:=true',
                               '-p', f'duration:={duration}'], env=env, capture_output=True,
                              text=True, timeout=600)
     finally:
         gait.send_signal(2)
         gait.wait(10)
-    lines = sim.stderr.splitlines()
-    start = float(LOG_TIME.search(next(line for line in lines if 'simulating' in line)).group(1))
-    end = float(LOG_TIME.search(next(line for line in lines
-                                              if 'reached duration' in line)).group(1))
-    factor = duration / (end - start)
-    verdict = 'met' if factor >= 20 else 'MISSED'
-    print(f'{"sim_node lock-step with gait_node, N=10, 0.01":<46} {"":>11} {factor:>11.2f} x   '
-          f'{"":>8} {">= 20":>7} {verdict:<7} real-time factor (sim s per wall s)', flush=True)
+    row('sim_node + gait_node lock-step, 2 processes', '', None,
+        sim_real_time_factor(sim.stderr, duration), 'x', sim_real_time_factor(sim.stderr,
+                                                                               duration), 25,
+        note='real-time factor, N = 10, 0.01 per command')
+    with tempfile.NamedTemporaryFile('w', suffix='.yaml') as params:
+        params.write(f'sim_node:\n  ros__parameters:\n    lock_step: true\n    duration: '
+                     f'{duration}\ngait_node:\n  ros__parameters:\n    lock_step: true\n'
+                     '    gait: direct\n')
+        params.flush()
+        walk = subprocess.run([str(BIN / 'walk'), '--ros-args', '--params-file', params.name],
+                              env=ros_environment(92), capture_output=True, text=True,
+                              timeout=600)
+    factor = sim_real_time_factor(walk.stderr, duration)
+    row('  the same in one process (walk)', '', None, factor, 'x', factor, 25)
+
+
+def bench_fast_mode(duration, n_links, target):
+    sim = subprocess.run([str(BIN / 'sim_node'), '--ros-args', '-p', 'real_time_factor:=0.0',
+                          '-p', f'duration:={duration}', '-p', f'n_links:={n_links}'],
+                         env=ros_environment(93), capture_output=True, text=True, timeout=600)
+    factor = sim_real_time_factor(sim.stderr, duration)
+    row(f'sim_node free-running, N = {n_links}, 100 Hz out', '', None, factor, 'x', factor,
+        target, note='real-time factor, step 0.01')
 
 
 def bench_publish_jitter(seconds):
@@ -188,12 +288,11 @@ def bench_publish_jitter(seconds):
     from geometry_msgs.msg import PoseStamped, TwistStamped
     from sensor_msgs.msg import JointState
     from multileg_ros.ros.node_main import make_executor
-    env = ros_environment(91)
-    bin_dir = Path(sys.executable).parent
-    sim = subprocess.Popen([str(bin_dir / 'sim_node'), '--ros-args', '-p',
+    sim = subprocess.Popen([str(BIN / 'sim_node'), '--ros-args', '-p',
                             'integration_step:=0.001', '-p', 'publish_rate:=1000.0', '-p',
                             f'duration:={seconds + 2}', '-p', 'wait_for_subscribers:=1'],
-                           env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                           env=ros_environment(91), stdout=subprocess.DEVNULL,
+                           stderr=subprocess.DEVNULL)
     context = Context()
     rclpy.init(context=context, domain_id=91)
     arrivals = []
@@ -214,39 +313,39 @@ def bench_publish_jitter(seconds):
         sim.send_signal(2)
         sim.wait(10)
         context.try_shutdown()
-    intervals = np.diff(np.array(arrivals[200:]))
-    error_ms = np.abs(intervals - 1e-3) * 1e3
+    error_ms = np.abs(np.diff(np.array(arrivals[200:])) - 1e-3) * 1e3
     p99 = float(np.percentile(error_ms, 99))
-    verdict = 'met' if p99 <= 1.0 else 'MISSED'
-    print(f'{"sim_node real time, 1 kHz joint_states":<46} {"":>11} {p99:>11.3f} ms  '
-          f'{"":>8} {"<= 1 ms":>7} {verdict:<7} p99 |interval - 1 ms| over '
-          f'{len(intervals)} intervals (median {np.median(error_ms):.3f} ms)', flush=True)
+    row('sim_node real time, 1 kHz joint_states', '', None, p99, 'ms', p99, 1.0,
+        at_most=True, note=f'p99 |interval - 1 ms| over {len(error_ms)} intervals '
+                           f'(median {np.median(error_ms):.3f} ms)')
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--full', action='store_true', help='long cases at their full size')
+    parser.add_argument('--full', action='store_true',
+                        help='repeat the integration, run the sweep baseline at full length')
     parser.add_argument('--quick', action='store_true', help='fewer repetitions')
     parser.add_argument('--no-ros', action='store_true', help='skip the node cases')
     args = parser.parse_args()
     print(f'machine: {os.cpu_count()} cores, {platform.machine()}, Python '
-          f'{platform.python_version()}; numpy {np.__version__}, scipy {scipy.__version__}')
-    try:
-        import threadpoolctl
-        for info in threadpoolctl.threadpool_info():
-            print(f'  BLAS: {info.get("internal_api")} {info.get("version")} '
-                  f'({info.get("architecture")}, {info.get("num_threads")} threads)')
-    except ImportError:
-        pass
+          f'{platform.python_version()}; numpy {np.__version__}, scipy {scipy.__version__}, '
+          f'numba {numba.__version__} ({numba.get_num_threads()} threads)')
     print(f'  OPENBLAS_CORETYPE={os.environ.get("OPENBLAS_CORETYPE", "(unset)")}')
-    print(f'{"case":<46} {"baseline":>11} {"project":>11} {"":<3} {"ratio":>8} '
-          f'{"target":>7} verdict')
+    check_baseline()
+    print(f'{"case":<44} {"baseline":<22} {"base":>10} {"project":>10} {"unit":<4} '
+          f'{"ratio":>8} {"target":>8} verdict')
     bench_rhs(args.quick)
-    bench_reproduction(args.full)
-    bench_batch(args.full)
+    bench_reproduction_integration(args.full)
+    bench_reproduce_process()
+    bench_sweep(args.full)
+    bench_sweep_command()
     if not args.no_ros:
         bench_lock_step(60.0 if args.full else 20.0)
+        bench_fast_mode(60.0, 10, 50)
+        bench_fast_mode(10.0, 1000, None)
         bench_publish_jitter(10.0)
+    print('  (ratios: baseline / project; medians of alternating pairs where repeated; '
+          f'numba threading layer: {numba.threading_layer()})')
 
 
 if __name__ == '__main__':

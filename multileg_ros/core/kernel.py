@@ -312,7 +312,7 @@ def accelerations(q, qd, forces, params, out=None, work=None):
     if forces.ndim == 0:
         forces = np.full(n_links, float(forces))
     out = np.empty(n_links + 2) if out is None else out
-    work = new_workspace(n_links) if work is None else work
+    work = np.empty((n_links, WORK_COLUMNS)) if work is None else work
     chain_accelerations(np.asarray(q, dtype=np.float64), np.asarray(qd, dtype=np.float64),
                         forces, params.physical, work, out)
     return out

@@ -12,11 +12,11 @@ call.  :mod:`multileg_ros.core.dense` keeps the paper's matrix form of equation 
 """
 
 from dataclasses import dataclass, fields
+import functools
 from functools import cached_property
 import math
 
 import numpy as np
-from scipy.linalg import get_lapack_funcs
 
 __all__ = [
     'ChainParameters', 'joint_angles', 'joint_velocities', 'com_positions', 'com_velocities',
@@ -286,7 +286,11 @@ def accelerations(q, qd, forces, params, out=None):
     return result
 
 
-_BANDED_CHOLESKY = get_lapack_funcs('pbsv', dtype=np.float64)
+@functools.cache
+def _banded_cholesky():
+    """LAPACK's ``dpbsv`` (scipy.linalg is imported on first use: the reference path only)."""
+    from scipy.linalg import get_lapack_funcs
+    return get_lapack_funcs('pbsv', dtype=np.float64)
 
 
 def _solve_stacked_bands(band, rhs):
@@ -311,7 +315,7 @@ def _solve_stacked_bands(band, rhs):
     if rhs.ndim > 1:
         band = np.moveaxis(band.reshape((-1,) + band.shape[-2:]), 0, 1).reshape(4, -1)
     interleaved = np.ascontiguousarray(rhs).view(np.float64).reshape(-1)
-    _, solution, info = _BANDED_CHOLESKY(band, interleaved, lower=0, overwrite_ab=1,
+    _, solution, info = _banded_cholesky()(band, interleaved, lower=0, overwrite_ab=1,
                                          overwrite_b=1)
     if info != 0:
         raise np.linalg.LinAlgError(

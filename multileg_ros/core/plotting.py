@@ -52,8 +52,11 @@ def plot_joint_angles(run, axes=None):
 
 def _figure(runs, draw, ylabel, title):
     plt = _pyplot()
-    fig, axes = plt.subplots(len(runs), 1, figsize=(8, 2.4 * len(runs) + 0.6), sharex=True,
-                             squeeze=False)
+    height = 2.4 * len(runs) + 0.6
+    fig, axes = plt.subplots(len(runs), 1, figsize=(8, height), sharex=True, squeeze=False)
+    # Fixed margins in inches (a layout engine costs more than the drawing).
+    fig.subplots_adjust(left=0.9 / 8, right=1 - 0.15 / 8, bottom=0.5 / height,
+                        top=1 - 0.55 / height, hspace=0.35)
     for letter, run, ax in zip(PANEL_LETTERS, runs, axes[:, 0]):
         draw(run, ax)
         ax.set_ylabel(ylabel)
@@ -61,7 +64,6 @@ def _figure(runs, draw, ylabel, title):
         ax.grid(alpha=0.3)
     axes[-1, 0].set_xlabel('time $t^*$')
     fig.suptitle(title)
-    fig.tight_layout()
     return fig
 
 

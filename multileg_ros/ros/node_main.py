@@ -1,5 +1,6 @@
 """The common ``main()`` of the nodes: init, spin, clean shutdown on Ctrl-C or SIGTERM."""
 
+import gc
 import sys
 
 import rclpy
@@ -52,6 +53,9 @@ def run_nodes(node_classes, args=None, until=None):
             executor = make_executor()
             for node in nodes:
                 executor.add_node(node)
+            # What start-up made lives until the end: out of the cyclic collector's sight, so
+            # that its full passes stay short while the nodes publish at high rates.
+            gc.freeze()
             try:
                 while rclpy.ok() and not (until is not None and until(nodes)):
                     executor.spin_once(timeout_sec=0.1)
