@@ -71,6 +71,14 @@ def test_simulate_writes_its_outputs(tmp_path):
     (['reproduce'], 'the following arguments are required: --out'),
     (['reproduce', '--out', '{file}'], 'exists and is not a directory'),
     (['frobnicate'], "invalid choice: 'frobnicate'"),
+    (['simulate', '--gait', 'direct', '--out', '{tmp}', '--n-links', '1'],
+     'n_links must be at least 2, got 1'),
+    (['floquet', '--gait', 'direct', '--lag', 'nan'], 'argument --lag: must be finite, got nan'),
+    (['floquet', '--gait', 'direct', '--steps-per-period', '0'],
+     'argument --steps-per-period: must be at least 4, got 0'),
+    (['sweep', '--axis', 'phase_lag=0,1', '--out', '{tmp}', '--batch-size', '0'],
+     'argument --batch-size: must be at least 1, got 0'),
+    (['run', '--domain-id', '300'], 'argument --domain-id: must be 0 ... 232, got 300'),
 ])
 def test_bad_arguments_give_one_line(tmp_path, args, message):
     (tmp_path / 'file').write_text('x')
@@ -80,6 +88,7 @@ def test_bad_arguments_give_one_line(tmp_path, args, message):
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0], result.stderr
     assert lines[0].startswith('multileg: error: ')
+    assert not (tmp_path / 'out').exists()
 
 
 def test_demo_records_bags_and_holds_the_claims(tmp_path):

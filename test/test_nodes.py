@@ -198,14 +198,20 @@ def test_pause_reset_and_sigint(participant, domain_id):
 
 @pytest.mark.parametrize('script, parameters, message', [
     ('sim_node', {'integration_step': 0.0}, 'integration_step must be greater than 0'),
-    ('sim_node', {'integration_step': -1.0}, 'Parameter integration_step out of range'),
-    ('sim_node', {'publish_rate': 30.0}, 'publish_rate 30 Hz must divide the step rate 100 Hz'),
+    ('sim_node', {'integration_step': -1.0}, 'integration_step = -1.0 refused'),
+    ('sim_node', {'integration_step': 0.003}, 'of integration_step 0.003 s'),
+    ('sim_node', {'publish_rate': 30.0}, 'publish_rate 30 Hz does not divide the step rate'),
+    ('sim_node', {'marker_rate': 7.0}, 'marker_rate 7 Hz does not divide the step rate 100'),
     ('sim_node', {'mass': 0.0}, 'mass must be greater than 0'),
-    ('gait_node', {'gait': 'tripod'}, 'gait must be one of constant, direct, retrograde'),
+    ('gait_node', {'gait': 'tripod'}, "gait must be one of constant, direct, retrograde, got"),
+    ('gait_node', {'period': -1.0}, 'period = -1.0 refused'),
 ])
 def test_bad_start_parameter_gives_one_line(domain_id, script, parameters, message):
+    """One line that names the parameter at fault and its value, and no other parameter."""
     process = start_console_script(script, parameters, domain_id)
     output, _ = process.communicate(timeout=30)
     assert process.returncode == 2
-    assert message in output
-    assert 'Traceback' not in output
+    lines = output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f'{script}: error: '), output
+    assert message in lines[0]
+    assert 'frame_id' not in lines[0] and 'Invalid parameter value' not in lines[0]

@@ -8,9 +8,9 @@ import threading
 import time
 
 from multileg_ros.cli import processes
-from multileg_ros.cli.common import (non_negative_float, positive_float, prepare_out_dir,
+from multileg_ros.cli.common import (DOMAIN_ID, non_negative_float, positive_float, prepare_out_dir,
                                      print_metrics_table, report_claims, UsageError,
-                                     write_json)
+                                     SEED, whole_number, write_json)
 from multileg_ros.cli.ros import sim_and_gait
 from multileg_ros.core import analysis, gaits
 
@@ -183,15 +183,15 @@ def register(commands):
     demo.add_argument('--out', required=True, help='output directory')
     demo.add_argument('--t-end', type=positive_float, default=600.0)
     demo.add_argument('--perturbation', type=non_negative_float, default=1e-9)
-    demo.add_argument('--seed', type=int, default=0)
-    demo.add_argument('--n-links', type=int, default=10)
-    demo.add_argument('--steps-per-command', type=int, default=5,
+    demo.add_argument('--seed', type=SEED, default=0)
+    demo.add_argument('--n-links', type=whole_number(2), default=10)
+    demo.add_argument('--steps-per-command', type=whole_number(1), default=5,
                       help=f'integration steps of {DEMO_STEP} per gait command')
     demo.add_argument('--one-process', action='store_true',
                       help='sim_node and gait_node of each gait in one process (walk)')
     demo.add_argument('--jobs', type=int, choices=(1, 2, 3), default=2,
                       help='gaits recorded at once, each on its own ROS domain')
-    demo.add_argument('--domain-id', type=int, default=None,
+    demo.add_argument('--domain-id', type=DOMAIN_ID, default=None,
                       help='first ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 0)')
     demo.add_argument('--format', choices=('png', 'svg', 'pdf'), default='png')
     add_analysis_options(demo)

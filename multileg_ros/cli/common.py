@@ -54,6 +54,25 @@ def finite_float(text):
     return value
 
 
+def whole_number(minimum, maximum=None):
+    """An argparse type: an integer in ``[minimum, maximum]``, refused with the reason."""
+    def parse(text):
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f'not a whole number: {text!r}') from None
+        if value < minimum or (maximum is not None and value > maximum):
+            bounds = f'at least {minimum}' if maximum is None else f'{minimum} ... {maximum}'
+            raise argparse.ArgumentTypeError(f'must be {bounds}, got {value}')
+        return value
+    parse.__name__ = 'whole number'
+    return parse
+
+
+SEED = whole_number(0)
+DOMAIN_ID = whole_number(0, 232)
+
+
 def add_model_arguments(parser):
     """Options for every :class:`ChainParameters` field (``--n-links``, ``--mass`` ...)."""
     group = parser.add_argument_group("model (dimensionless, defaults: the paper's Table 1)")
@@ -88,7 +107,7 @@ def add_run_arguments(parser):
                        default=DEFAULT_PERTURBATION,
                        help='std. dev. [rad] of the seeded joint-angle perturbation '
                             f'(default {DEFAULT_PERTURBATION:g}; 0: the exact straight start)')
-    group.add_argument('--seed', type=int, default=0)
+    group.add_argument('--seed', type=SEED, default=0)
     group.add_argument('--threshold', type=positive_float,
                        default=analysis.DEFAULT_ONSET_THRESHOLD, help='onset threshold [rad]')
 

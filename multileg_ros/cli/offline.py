@@ -24,9 +24,9 @@ def _simulate(params, gait, args):
 
 
 def cmd_reproduce(args):
-    out_dir = prepare_out_dir(args.out)
     params = model_from_args(args)
     gait_list = [gait_from_args(name, args) for name in gaits.GAIT_NAMES]
+    out_dir = prepare_out_dir(args.out)
     if args.method == 'RK45':
         # The three bodies together, each with its own adaptive step.
         try:
@@ -48,9 +48,10 @@ def cmd_reproduce(args):
 
 
 def cmd_simulate(args):
-    out_dir = prepare_out_dir(args.out)
     params = model_from_args(args)
-    result = _simulate(params, gait_from_args(args.gait, args), args)
+    gait = gait_from_args(args.gait, args)
+    out_dir = prepare_out_dir(args.out)
+    result = _simulate(params, gait, args)
     metrics = {args.gait: analysis.result_metrics(result, args.threshold)}
     np.savez_compressed(out_dir / 'trajectory.npz', time=result.time, q=result.q, qd=result.qd,
                         forces=result.forces, **{'params_' + k: v for k, v in

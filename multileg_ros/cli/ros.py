@@ -3,7 +3,7 @@
 import sys
 
 from multileg_ros.cli import processes
-from multileg_ros.cli.common import non_negative_float
+from multileg_ros.cli.common import DOMAIN_ID, non_negative_float, whole_number
 from multileg_ros.core import gaits
 
 
@@ -67,8 +67,8 @@ def register(commands):
                      help='deterministic: the simulator waits for each command')
     run.add_argument('--one-process', action='store_true',
                      help='both nodes in one process on one executor (walk)')
-    run.add_argument('--n-links', type=int, default=10)
+    run.add_argument('--n-links', type=whole_number(2), default=10)
     run.add_argument('--perturbation', type=non_negative_float, default=1e-9)
-    run.add_argument('--domain-id', type=int, default=None,
+    run.add_argument('--domain-id', type=DOMAIN_ID, default=None,
                      help='ROS_DOMAIN_ID for both nodes (default: inherited)')
     run.set_defaults(handler=cmd_run)

@@ -3,9 +3,10 @@
 import sys
 import time
 
-from multileg_ros.cli.common import (add_gait_arguments, add_model_arguments, gait_from_args,
-                                     model_from_args, non_negative_float, positive_float,
-                                     prepare_out_dir, UsageError, write_json)
+from multileg_ros.cli.common import (add_gait_arguments, add_model_arguments, finite_float,
+                                     gait_from_args, model_from_args, non_negative_float,
+                                     positive_float, prepare_out_dir, SEED, UsageError,
+                                     whole_number, write_json)
 from multileg_ros.core import gaits
 
 
@@ -74,9 +75,9 @@ def register(commands):
 
     floquet = commands.add_parser('floquet', help='stability of the straight walk')
     floquet.add_argument('--gait', choices=gaits.GAIT_NAMES, required=True)
-    floquet.add_argument('--lag', type=float, default=None,
+    floquet.add_argument('--lag', type=finite_float, default=None,
                          help="signed phase lag per link [rad], overriding the gait's sign")
-    floquet.add_argument('--steps-per-period', type=int, default=600)
+    floquet.add_argument('--steps-per-period', type=whole_number(4), default=600)
     floquet.add_argument('--json', help='write the result to this file')
     add_gait_arguments(floquet)
     add_model_arguments(floquet)
@@ -95,13 +96,14 @@ def register(commands):
     sweep.add_argument('--step', type=positive_float, default=0.01, help='RK4 step')
     sweep.add_argument('--output-interval', type=positive_float, default=0.1)
     sweep.add_argument('--perturbation', type=non_negative_float, default=1e-6)
-    sweep.add_argument('--seed', type=int, default=0)
+    sweep.add_argument('--seed', type=SEED, default=0)
     sweep.add_argument('--engine', choices=('local', 'dask'), default='local',
                        help='local: batches in this process, each over all cores; dask: '
                             'batches as tasks of a Dask cluster')
     sweep.add_argument('--scheduler', help='address of a Dask scheduler (implies dask)')
-    sweep.add_argument('--workers', type=int, default=None, help='worker processes of a local Dask cluster (default 1)')
-    sweep.add_argument('--batch-size', type=int, default=50,
+    sweep.add_argument('--workers', type=whole_number(1), default=None,
+                       help='worker processes of a local Dask cluster (default 1)')
+    sweep.add_argument('--batch-size', type=whole_number(1), default=50,
                        help='points integrated together in one task')
     sweep.add_argument('--format', choices=('png', 'svg', 'pdf'), default='png')
     sweep.set_defaults(handler=cmd_sweep)

@@ -9,10 +9,12 @@ from dataclasses import dataclass
 import math
 import os
 from pathlib import Path
+import re
 import sys
 
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
+from rclpy.exceptions import InvalidParameterValueException
 import yaml
 
 PACKAGE = 'multileg_ros'
@@ -121,31 +123,50 @@ def declare(node, node_name, specs, validate=None):
     if missing:
         raise KeyError(f'{node_name}.yaml lacks defaults for: {", ".join(missing)}')
     by_name = {spec.name: spec for spec in specs}
+    declaring = True
 
     def on_set(parameters):
-        candidate = {name: node.get_parameter(name).value for name in by_name
-                     if node.has_parameter(name)}
         for parameter in parameters:
             spec = by_name.get(parameter.name)
-            if spec is None:
-                continue
-            reason = spec.problem(parameter.value)
+            reason = spec.problem(parameter.value) if spec is not None else None
             if reason:
                 return SetParametersResult(successful=False, reason=reason)
-            candidate[parameter.name] = parameter.value
-        if validate is not None and len(candidate) == len(by_name):
+        # rclpy declares the parameters one by one: the checks across parameters wait until
+        # all are there (below), so that a refusal names the parameters really at fault.
+        if validate is not None and not declaring:
+            candidate = {name: node.get_parameter(name).value for name in by_name}
+            candidate.update({p.name: p.value for p in parameters if p.name in by_name})
             reason = validate(candidate)
             if reason:
                 return SetParametersResult(successful=False, reason=reason)
         return SetParametersResult(successful=True)
 
     node.add_on_set_parameters_callback(on_set)
-    declared = node.declare_parameters('', [
-        (spec.name, defaults[spec.name], spec.descriptor(defaults[spec.name]))
-        for spec in specs])
+    try:
+        declared = node.declare_parameters('', [
+            (spec.name, defaults[spec.name], spec.descriptor(defaults[spec.name]))
+            for spec in specs])
+    except InvalidParameterValueException as error:
+        raise ValueError(refusal_text(error)) from None
+    declaring = False
     values = {parameter.name: parameter.value for parameter in declared}
     if validate is not None:
         reason = validate(values)
         if reason:
             raise ValueError(reason)
     return values
+
+
+_RCLPY_REFUSAL = re.compile(r'Invalid parameter value \((?P<value>.*)\) for parameter\. '
+                            r'Reason: (?P<reason>.*): (?P<name>[^:]+)$', re.S)
+
+
+def refusal_text(error):
+    """One line naming the parameter and its value, from rclpy's refusal at declaration."""
+    match = _RCLPY_REFUSAL.match(str(error))
+    if match is None:
+        return str(error)
+    name, value, reason = match['name'], match['value'], match['reason']
+    if reason.startswith(f'{name} '):
+        return reason
+    return f'{name} = {value} refused: {reason}'

@@ -92,13 +92,12 @@ def check_parameters(values):
         return str(error)
     step = values['integration_step']
     if abs(round(step * 1e9) - step * 1e9) > 1e-3:
-        return f'integration_step must be a whole number of nanoseconds, got {step}'
-    if _steps_per(values['publish_rate'], step) is None:
-        return (f'publish_rate {values["publish_rate"]:g} Hz must divide the step rate '
-                f'{1.0 / step:g} Hz')
-    if values['marker_rate'] > 0.0 and _steps_per(values['marker_rate'], step) is None:
-        return (f'marker_rate {values["marker_rate"]:g} Hz must divide the step rate '
-                f'{1.0 / step:g} Hz')
+        return f'integration_step {step:g} s is not a whole number of nanoseconds'
+    for name in ('publish_rate', 'marker_rate'):
+        rate = values[name]
+        if (rate > 0.0 or name == 'publish_rate') and _steps_per(rate, step) is None:
+            return (f'{name} {rate:g} Hz does not divide the step rate {1.0 / step:g} Hz of '
+                    f'integration_step {step:g} s')
     return None
 
 
