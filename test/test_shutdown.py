@@ -1,0 +1,132 @@
+"""Every node exits 0 on SIGINT and SIGTERM whatever callback is running, logging nothing above
+INFO; the recorder's bag stays whole.  Many rounds, signals at random moments of busy runs."""
+
+import random
+import re
+import signal
+import subprocess
+import threading
+import time
+
+import pytest
+
+from ros_helpers import start_console_script
+
+ROUNDS = 6
+ABOVE_INFO = re.compile(r'\[(WARN|ERROR|FATAL)\]|Traceback|terminate called|Aborted|'
+                        r'KeyboardInterrupt|error_already_set')
+SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+class Output:
+    """Collects a process's output in a thread; can wait for a line."""
+
+    def __init__(self, process):
+        self.lines = []
+        self.thread = threading.Thread(target=self._read, args=(process,), daemon=True)
+        self.thread.start()
+
+    def _read(self, process):
+        for line in process.stdout:
+            self.lines.append(line)
+
+    def wait_for(self, text, timeout=30.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if any(text in line for line in self.lines):
+                return
+            time.sleep(0.02)
+        pytest.fail(f'no {text!r} within {timeout} s:\n' + ''.join(self.lines))
+
+    def text(self):
+        self.thread.join(10.0)
+        return ''.join(self.lines)
+
+
+def interrupt_and_check(processes, signal_number, outputs):
+    for process in processes:
+        process.send_signal(signal_number)
+    for process, output in zip(processes, outputs):
+        try:
+            status = process.wait(15.0)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            pytest.fail(f'no exit within 15 s of {signal_number!r}:\n{output.text()}')
+        text = output.text()
+        assert status == 0, f'exit {status} on {signal.Signals(signal_number).name}:\n{text}'
+        bad = [line for line in text.splitlines() if ABOVE_INFO.search(line)]
+        assert not bad, f'on {signal.Signals(signal_number).name}: {bad}'
+
+
+def rounds():
+    rng = random.Random(4)
+    return [(SIGNALS[k % 2], rng.uniform(0.05, 1.0)) for k in range(ROUNDS)]
+
+
+FAST_SIM = {'integration_step': 0.001, 'publish_rate': 1000.0}
+
+
+@pytest.mark.parametrize('signal_number, delay', rounds())
+def test_sim_node_publishing_at_1khz(domain_id, signal_number, delay):
+    sim = start_console_script('sim_node', FAST_SIM, domain_id)
+    output = Output(sim)
+    output.wait_for('simulating N=10')
+    time.sleep(delay)
+    interrupt_and_check([sim], signal_number, [output])
+
+
+@pytest.mark.parametrize('signal_number, delay', rounds())
+def test_lock_step_in_two_processes_and_in_one(domain_id, signal_number, delay):
+    sim = start_console_script('sim_node', {'lock_step': True}, domain_id)
+    gait = start_console_script('gait_node', {'lock_step': True, 'gait': 'direct'}, domain_id)
+    outputs = [Output(sim), Output(gait)]
+    outputs[0].wait_for('simulating N=10')
+    time.sleep(0.5 + delay)
+    interrupt_and_check([sim, gait], signal_number, outputs)
+
+
+@pytest.mark.parametrize('signal_number, delay', rounds())
+def test_walk_in_lock_step(domain_id, tmp_path, signal_number, delay):
+    params = tmp_path / 'walk.yaml'
+    params.write_text('sim_node:\n  ros__parameters:\n    lock_step: true\n'
+                      'gait_node:\n  ros__parameters:\n    lock_step: true\n')
+    walk = start_console_script('walk', {}, domain_id, ['--params-file', str(params)])
+    output = Output(walk)
+    output.wait_for('constant gait for 10 links')
+    time.sleep(delay)
+    interrupt_and_check([walk], signal_number, [output])
+
+
+@pytest.mark.parametrize('signal_number, delay', rounds())
+def test_recorder_keeps_a_whole_bag(domain_id, tmp_path, signal_number, delay):
+    from multileg_ros.ros.bags import read_run
+    sim = start_console_script('sim_node', FAST_SIM, domain_id)
+    recorder = start_console_script('bag_recorder', {'output': str(tmp_path / 'bag')},
+                                    domain_id)
+    outputs = [Output(recorder), Output(sim)]
+    outputs[0].wait_for('recording')
+    time.sleep(0.5 + delay)
+    interrupt_and_check([recorder], signal_number, outputs[:1])
+    interrupt_and_check([sim], signal.SIGINT, outputs[1:])
+    run = read_run(tmp_path / 'bag')
+    assert len(run.time) > 10
+
+
+@pytest.mark.parametrize('signal_number, delay', rounds()[:4])
+def test_sim_node_with_service_calls_in_flight(participant, domain_id, signal_number, delay):
+    from std_srvs.srv import SetBool
+    sim = start_console_script('sim_node', FAST_SIM, domain_id)
+    output = Output(sim)
+    client = participant.node.create_client(SetBool, '/sim_node/pause')
+    participant.spin_until(client.service_is_ready, 30.0, 'the pause service')
+    deadline = time.monotonic() + delay + 0.3
+    answered = 0
+    while time.monotonic() < deadline:
+        future = client.call_async(SetBool.Request(data=False))
+        participant.spin_until(future.done, 5.0, 'an answer of ~/pause')
+        answered += 1
+    for _ in range(20):
+        client.call_async(SetBool.Request(data=False))
+    participant.spin_for(0.01)
+    interrupt_and_check([sim], signal_number, [output])
+    assert answered > 0
