@@ -9,6 +9,8 @@ from rclpy.context import Context
 from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 
+from rclpy.serialization import serialize_message
+
 from multileg_ros.ros import conversions
 from multileg_ros.ros.gait_node import GaitNode
 from multileg_ros.ros.sim_node import SimNode
@@ -33,6 +35,12 @@ def sim(context):
     node.destroy_node()
 
 
+def command(sim, forces):
+    """Send ``forces`` as a serialized link_forces command and let the next tick take it."""
+    sim._on_command(serialize_message(conversions.forces_msg(forces)))
+    sim._apply_pending_command()
+
+
 @pytest.mark.parametrize('name, value, reason', [
     ('command_timeout', 0.0, 'command_timeout must be greater than 0'),
     ('perturbation', 2.0, 'out of range'),
@@ -51,7 +59,7 @@ def test_sim_node_refuses_bad_values_with_a_reason(sim, name, value, reason):
 def test_sim_node_accepts_a_good_value_and_uses_it(sim):
     assert sim.set_parameters([Parameter('command_timeout', value=0.1)])[0].successful
     assert sim.get_parameter('command_timeout').value == 0.1
-    sim._on_command(conversions.forces_msg([1.1] * 10))
+    command(sim, [1.1] * 10)
     sim._advance(11)
     assert sim.sim.forces.all() and not sim.command_timed_out
     sim._advance(1)
@@ -59,7 +67,7 @@ def test_sim_node_accepts_a_good_value_and_uses_it(sim):
 
 
 def test_command_is_held_then_times_out(sim):
-    sim._on_command(conversions.forces_msg([1.1] * 10))
+    command(sim, [1.1] * 10)
     np.testing.assert_array_equal(sim.sim.forces, 1.1)
     sim._advance(40)
     np.testing.assert_array_equal(sim.sim.forces, 1.1)
@@ -68,15 +76,15 @@ def test_command_is_held_then_times_out(sim):
 
 
 def test_malformed_command_keeps_last_good_one(sim):
-    sim._on_command(conversions.forces_msg([0.7] * 10))
+    command(sim, [0.7] * 10)
     for bad in ([1.0] * 9, [1.0] * 9 + [math.inf], [math.nan] * 10):
-        sim._on_command(conversions.forces_msg(bad))
+        command(sim, bad)
     assert sim.rejected_commands == 3 and sim.accepted_commands == 1
     np.testing.assert_array_equal(sim.sim.forces, 0.7)
 
 
 def test_non_finite_state_stops_integration_until_reset(sim):
-    sim._on_command(conversions.forces_msg([1e308] * 10))
+    command(sim, [1e308] * 10)
     sim._advance(200)
     assert sim.sim.failed
     stopped_at = sim.sim.step_index
@@ -85,7 +93,7 @@ def test_non_finite_state_stops_integration_until_reset(sim):
     assert np.all(np.isfinite(sim.sim.state))
     response = sim._on_reset(Trigger.Request(), Trigger.Response())
     assert response.success and not sim.sim.failed and sim.sim.step_index == 0
-    sim._on_command(conversions.forces_msg([1.1] * 10))
+    command(sim, [1.1] * 10)
     sim._advance(5)
     assert sim.sim.step_index == 5
 

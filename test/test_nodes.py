@@ -196,6 +196,53 @@ def test_pause_reset_and_sigint(participant, domain_id):
     assert status == 0, log
 
 
+@pytest.mark.parametrize('kind', ['malformed', 'valid'])
+def test_command_flood_keeps_the_step_and_publish_rate(participant, domain_id, kind):
+    """A publisher floods link_forces as fast as it can; the real-time sim keeps >= 95 % of
+    its 100 Hz states and answers its services meanwhile."""
+    import time
+    from geometry_msgs.msg import TwistStamped
+    sim = start_console_script('sim_node', {'wait_for_subscribers': 1}, domain_id)
+    try:
+        joints = collect(participant, JointState, 'joint_states')
+        collect(participant, PoseStamped, 'head_pose')
+        collect(participant, TwistStamped, 'head_twist')
+        publisher = participant.node.create_publisher(Float64MultiArray, 'link_forces', 10)
+        participant.spin_until(lambda: len(joints) > 50, 30.0, 'the first states')
+        commands = ([Float64MultiArray(data=[1.0] * 9), Float64MultiArray(data=[math.nan] * 10),
+                     Float64MultiArray(data=[1.0] * 10000), Float64MultiArray(data=[])]
+                    if kind == 'malformed' else [Float64MultiArray(data=[1.1] * 10)])
+        pause = participant.node.create_client(SetBool, '/sim_node/pause')
+        start_ns = time.time_ns()
+        sent, answered_after, pending = 0, None, None
+        while time.time_ns() - start_ns < 6e9:
+            try:
+                publisher.publish(commands[sent % len(commands)])
+            except Exception:  # a reliable writer the reader cannot keep up with refuses
+                pass
+            sent += 1
+            if sent % 100 == 0:
+                participant.executor.spin_once(timeout_sec=0.0)
+                if pending is None and time.time_ns() - start_ns > 3e9:
+                    pending, asked_ns = pause.call_async(SetBool.Request(data=False)), \
+                        time.time_ns()
+                if pending is not None and pending.done() and answered_after is None:
+                    answered_after = (time.time_ns() - asked_ns) * 1e-9
+        end_ns = time.time_ns()
+        participant.spin_for(1.0)
+    finally:
+        status, log = stop(sim)
+    assert status == 0, log
+    rate = sent / ((end_ns - start_ns) * 1e-9)
+    assert rate > 5000, f'the flood was only {rate:.0f} commands/s'
+    stamps = [conversions.time_ns_of(m.header.stamp) for m in joints]
+    in_window = sum(start_ns <= s <= end_ns for s in stamps)
+    due = (end_ns - start_ns) / 1e7
+    assert in_window >= 0.95 * due, f'{in_window} of {due:.0f} states at {rate:.0f} commands/s'
+    assert answered_after is not None and answered_after < 2.0
+    assert ('rejected link_forces' in log) == (kind == 'malformed')
+
+
 @pytest.mark.parametrize('script, parameters, message', [
     ('sim_node', {'integration_step': 0.0}, 'integration_step must be greater than 0'),
     ('sim_node', {'integration_step': -1.0}, 'integration_step = -1.0 refused'),

@@ -108,6 +108,23 @@ def forces_from_msg(msg, n_links):
     return validate_forces(msg.data, n_links)
 
 
+def forces_from_serialized(raw, n_links):
+    """Forces of a serialized ``link_forces`` command (a ``raw=True`` subscription's bytes).
+
+    Raises
+    ------
+    ValueError
+        When the bytes are no Float64MultiArray, or the forces are wrong (see
+        :func:`forces_from_msg`).
+    """
+    from rclpy.serialization import deserialize_message
+    try:
+        msg = deserialize_message(raw, Float64MultiArray)
+    except Exception as error:  # rmw raises its own kinds on malformed CDR
+        raise ValueError(f'not a Float64MultiArray ({str(error).split(",")[0]})') from None
+    return forces_from_msg(msg, n_links)
+
+
 def body_markers_msg(time_ns, endpoints, frame_id=WORLD_FRAME, width=0.1):
     """``visualization_msgs/MarkerArray``: the body as a line strip and the joints as spheres."""
     points = [Point(x=float(x), y=float(y)) for x, y in endpoints]

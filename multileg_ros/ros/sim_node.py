@@ -23,7 +23,8 @@ NODE_NAME = 'sim_node'
 # Transient-local: a recorder whose reader matches a moment late still gets the first states.
 STATE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
-COMMAND_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+# The newest command is the one that counts: a reader of depth 1.
+COMMAND_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 # A late subscriber (a lock-step gait_node) still gets the current time.
 CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -137,8 +138,10 @@ class SimNode(Node):
         # One message per topic, refilled before each publish.
         self.joint_msg, self.applied_msg = JointState(), JointState()
         self.pose_msg, self.twist_msg, self.clock_msg = PoseStamped(), TwistStamped(), Clock()
+        # Serialized commands: a callback costs the same whatever a sender puts in them.
         self.create_subscription(Float64MultiArray, 'link_forces', self._on_command,
-                                 COMMAND_QOS)
+                                 COMMAND_QOS, raw=True)
+        self.pending_command = None
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.create_service(SetBool, '~/pause', self._on_pause)
 
@@ -260,10 +263,12 @@ class SimNode(Node):
             self._await_command(again=True)
 
     def _run_fast(self):
+        self._apply_pending_command()
         if not self.paused and not self.finished:
             self._advance(self.publish_every)
 
     def _run_paced(self):
+        self._apply_pending_command()
         if self.paused:
             return
         elapsed = time.monotonic() - self.anchor_wall
@@ -293,9 +298,23 @@ class SimNode(Node):
                 f'no link_forces for {waited:.3g} s (command_timeout); force set to zero')
 
     # -- callbacks --------------------------------------------------------------------------
-    def _on_command(self, msg):
+    def _on_command(self, raw):
+        """A serialized link_forces command: in lock-step it drives the next steps at once;
+        otherwise the newest one is kept and taken at the next tick (bounded work per
+        command, however fast they come)."""
+        if self.lock_step:
+            self._apply_command(raw)
+        else:
+            self.pending_command = raw
+
+    def _apply_pending_command(self):
+        raw, self.pending_command = self.pending_command, None
+        if raw is not None:
+            self._apply_command(raw)
+
+    def _apply_command(self, raw):
         try:
-            forces = conversions.forces_from_msg(msg, self.sim.params.n_links)
+            forces = conversions.forces_from_serialized(raw, self.sim.params.n_links)
         except ValueError as error:
             self.rejected_commands += 1
             self.get_logger().warning(
