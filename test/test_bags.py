@@ -243,3 +243,39 @@ def test_bad_bags_give_one_readable_line(tmp_path, domain_id):
     ok = subprocess.run([str(BIN / 'multileg'), 'analyze', str(good)], capture_output=True,
                         text=True)
     assert ok.returncode == 0 and 'constant' in ok.stdout
+
+
+def test_lock_step_recording_holds_every_message_with_its_qos(tmp_path, domain_id):
+    """Recorder first, then a lock-step run that waits for it: every message of every topic
+    is in the bag, and each topic carries the QoS its publisher offered (for replay)."""
+    from multileg_ros.ros.gait_node import COMMAND_QOS
+    from multileg_ros.ros.sim_node import CLOCK_QOS, STATE_QOS
+    bag = tmp_path / 'bag'
+    recorder = start_recorder(bag, domain_id, use_sim_time=True)
+    sim = start_console_script('sim_node', {'lock_step': True, 'duration': 20.0,
+                                            'wait_for_subscribers': 1}, domain_id)
+    time.sleep(2.0)  # the gait comes last, as the slowest starter would
+    gait = start_console_script('gait_node', {'lock_step': True, 'gait': 'direct'}, domain_id)
+    try:
+        sim_output, _ = sim.communicate(timeout=120)
+        time.sleep(1.0)
+    finally:
+        gait_status, gait_output = stop(gait)
+        recorder_status, recorder_output = stop(recorder)
+    assert (sim.returncode, gait_status, recorder_status) == (0, 0, 0), sim_output
+    summary = re.search(r'published joint_states, head_pose, head_twist (\d+) each, '
+                        r'applied_forces (\d+), /clock (\d+); link_forces taken (\d+), '
+                        r'rejected (\d+)', sim_output)
+    assert summary, sim_output
+    states, applied, ticks, taken, rejected = map(int, summary.groups())
+    assert states == 2001 and rejected == 0
+    with Reader(bag) as reader:
+        counts = {c.topic.lstrip('/'): c.msgcount for c in reader.connections}
+        offered = {c.topic.lstrip('/'): c.ext.offered_qos_profiles for c in reader.connections}
+    assert counts == {'joint_states': states, 'head_pose': states, 'head_twist': states,
+                      'applied_forces': applied, 'clock': ticks, 'link_forces': taken}
+    for topic, qos in [('joint_states', STATE_QOS), ('applied_forces', STATE_QOS),
+                       ('clock', CLOCK_QOS), ('link_forces', COMMAND_QOS)]:
+        [profile] = offered[topic]
+        assert profile.reliability.value == int(qos.reliability), topic
+        assert profile.durability.value == int(qos.durability), topic

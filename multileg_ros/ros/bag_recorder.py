@@ -14,6 +14,8 @@ from pathlib import Path
 
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
+                                QosTime)
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.errors import WriterError
 from rosbags.typesys import Stores, get_typestore
@@ -44,6 +46,18 @@ def _matching_qos(publishers):
         depth=DEPTH,
         reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if transient else DurabilityPolicy.VOLATILE)
+
+
+def offered_qos(publishers):
+    """The publishers' offered QoS as rosbags writes them into the metadata (as rosbag2)."""
+    def duration(value):
+        seconds, nanoseconds = divmod(value.nanoseconds, 1_000_000_000)
+        return QosTime(seconds, nanoseconds)
+    return [Qos(QosHistory(int(q.history)), q.depth, QosReliability(int(q.reliability)),
+                QosDurability(int(q.durability)), duration(q.deadline), duration(q.lifespan),
+                QosLiveliness(int(q.liveliness)), duration(q.liveliness_lease_duration),
+                q.avoid_ros_namespace_conventions)
+            for q in (info.qos_profile for info in publishers)]
 
 
 def message_class(type_name):
@@ -89,10 +103,11 @@ class BagRecorder(Node):
             if topic in self.waiting and types:
                 publishers = self.get_publishers_info_by_topic(topic)
                 if publishers:
-                    self._subscribe(topic, types[0], _matching_qos(publishers))
+                    self._subscribe(topic, types[0], publishers)
 
-    def _subscribe(self, topic, type_name, qos):
-        connection = self.writer.add_connection(topic, type_name, typestore=self.typestore)
+    def _subscribe(self, topic, type_name, publishers):
+        connection = self.writer.add_connection(topic, type_name, typestore=self.typestore,
+                                                offered_qos_profiles=offered_qos(publishers))
         self.connections[topic] = connection
         self.counts[topic] = 0
 
@@ -100,7 +115,8 @@ class BagRecorder(Node):
             self.writer.write(connection, self.get_clock().now().nanoseconds, raw)
             self.counts[topic] += 1
 
-        self.create_subscription(message_class(type_name), topic, write, qos, raw=True)
+        self.create_subscription(message_class(type_name), topic, write,
+                                 _matching_qos(publishers), raw=True)
         self.waiting.remove(topic)
 
     def destroy_node(self):

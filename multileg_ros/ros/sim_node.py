@@ -69,9 +69,11 @@ PARAMETERS = [
                   'waiting for it', read_only=True),
     ParameterSpec('steps_per_command', 'integration steps per command period in lock_step', 1,
                   1000000, read_only=True),
-    ParameterSpec('wait_for_subscribers', 'hold the start until joint_states, head_pose and '
-                  'head_twist each have this many subscribers (e.g. a recorder)', 0, 1000,
-                  read_only=True),
+    ParameterSpec('wait_for_subscribers', 'hold the start until every topic of the run '
+                  '(joint_states, head_pose, head_twist, applied_forces, link_forces, and /clock '
+                  'when published) has this many subscribers besides sim_node and the gait, '
+                  'e.g. a recorder; in lock_step, also until a gait publishes link_forces',
+                  0, 1000, read_only=True),
     ParameterSpec('publish_clock', 'publish /clock even at real_time_factor 1',
                   read_only=True),
     ParameterSpec('frame_id', 'world frame of head_pose, head_twist and markers',
@@ -158,23 +160,40 @@ class SimNode(Node):
         self.awaited_step = None
         self.final_command_pending = False
         self.published_states = 0
+        self.published_applied = 0
+        self.published_clock = 0
         self.timer = None
         self.wall_origin_ns = time.time_ns()
         self._anchor()
         self.wait_for_subscribers = values['wait_for_subscribers']
         if self.wait_for_subscribers > 0:
             self.get_logger().info(f'waiting for {self.wait_for_subscribers} subscriber(s) of '
-                                   'the state topics')
+                                   f'{", ".join(self.recorded_topics())}')
             self.start_timer = self.create_timer(0.05, self._start_when_subscribed,
                                                   clock=STEADY_CLOCK)
         else:
             self._start()
 
+    def recorded_topics(self):
+        """The topics a recording of this run holds."""
+        topics = ['joint_states', 'head_pose', 'head_twist', 'applied_forces', 'link_forces']
+        return topics + (['/clock'] if self.clock_pub is not None else [])
+
     def _start_when_subscribed(self):
-        if all(publisher.get_subscription_count() >= self.wait_for_subscribers
-               for publisher in (self.joint_pub, self.pose_pub, self.twist_pub)):
-            self.start_timer.cancel()
-            self._start()
+        """Start once every topic of the run has its subscribers (a recorder), so that a
+        recording holds every message from the first state on."""
+        gaits = {(info.node_namespace, info.node_name)
+                 for info in self.get_publishers_info_by_topic('link_forces')}
+        if self.lock_step and not gaits:
+            return
+        own = gaits | {(self.get_namespace(), self.get_name())}
+        for topic in self.recorded_topics():
+            others = [info for info in self.get_subscriptions_info_by_topic(topic)
+                      if (info.node_namespace, info.node_name) not in own]
+            if len(others) < self.wait_for_subscribers:
+                return
+        self.start_timer.cancel()
+        self._start()
 
     def _start(self):
         step = self.sim.step_size
@@ -244,8 +263,17 @@ class SimNode(Node):
                         # covers every published state.
                         self.final_command_pending = True
                     else:
-                        self.finished = True
+                        self._finish()
                     return
+
+    def _finish(self):
+        """End of the run: say what was published, for a check of a recording."""
+        self.finished = True
+        clock = f', /clock {self.published_clock}' if self.clock_pub is not None else ''
+        self.get_logger().info(
+            f'published joint_states, head_pose, head_twist {self.published_states} each, '
+            f'applied_forces {self.published_applied}{clock}; link_forces taken '
+            f'{self.accepted_commands}, rejected {self.rejected_commands}')
 
     def _report_progress(self):
         if 10 * self.sim.step_index >= self.next_progress * self.duration_steps:
@@ -257,7 +285,7 @@ class SimNode(Node):
         """Publish the awaited time again when no command came for it (a lost first answer)."""
         waited = time.monotonic() - self.anchor_wall
         if self.final_command_pending and waited > LOCK_STEP_RETRY_WALL:
-            self.finished = True
+            self._finish()
         elif (not self.paused and not self.finished and not self.sim.failed
                 and waited > LOCK_STEP_RETRY_WALL):
             self._await_command(again=True)
@@ -327,7 +355,7 @@ class SimNode(Node):
         if self.started:
             self._publish_applied_forces()
         if self.final_command_pending:
-            self.finished = True
+            self._finish()
             return
         if self.command_timed_out:
             self.command_timed_out = False
@@ -390,14 +418,17 @@ class SimNode(Node):
 
     def _publish_applied_forces(self):
         """The force held from now on, stamped: the record that makes a bag's power exact."""
+        self.published_applied += 1
         self.applied_pub.publish(conversions.joint_state_msg(
             self._stamp_ns(), self.link_names, (), (), self.sim.forces, self.applied_msg))
 
     def drain(self, timeout_s=5.0):
         """Wait until subscribers have acknowledged what was published (before exiting)."""
         timeout = Duration(seconds=timeout_s)
-        for publisher in (self.joint_pub, self.pose_pub, self.twist_pub, self.applied_pub):
-            publisher.wait_for_all_acked(timeout)
+        for publisher in (self.joint_pub, self.pose_pub, self.twist_pub, self.applied_pub,
+                          self.clock_pub):
+            if publisher is not None:
+                publisher.wait_for_all_acked(timeout)
 
     def _await_command(self, again=False):
         """Lock-step: publish the current time once, which the gait node answers."""
@@ -407,6 +438,7 @@ class SimNode(Node):
 
     def _publish_clock(self):
         if self.clock_pub is not None:
+            self.published_clock += 1
             self.clock_pub.publish(conversions.clock_msg(self._stamp_ns(), self.clock_msg))
 
 
