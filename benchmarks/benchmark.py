@@ -290,7 +290,8 @@ def bench_publish_jitter(seconds):
     from multileg_ros.ros.node_main import make_executor
     sim = subprocess.Popen([str(BIN / 'sim_node'), '--ros-args', '-p',
                             'integration_step:=0.001', '-p', 'publish_rate:=1000.0', '-p',
-                            f'duration:={seconds + 2}', '-p', 'wait_for_subscribers:=1'],
+                            f'duration:={seconds + 2}', '-p', 'wait_for_subscribers:=1', '-p',
+                            'wait_for_topics:=[joint_states, head_pose, head_twist]'],
                            env=ros_environment(91), stdout=subprocess.DEVNULL,
                            stderr=subprocess.DEVNULL)
     context = Context()

@@ -20,6 +20,7 @@ sim_node:
     real_time_factor: 1.0       # 1: wall clock, k: k times faster, 0: as fast as possible
     lock_step: false            # advance steps_per_command steps per link_forces command
     steps_per_command: 1        # integration steps per command period in lock_step
-    wait_for_subscribers: 0     # hold the start until the state topics have this many readers
+    wait_for_subscribers: 0     # hold the start until each of wait_for_topics has this many readers
+    wait_for_topics: [joint_states, head_pose, head_twist, applied_forces, link_forces, /clock]
     publish_clock: false        # publish /clock even at real_time_factor 1
     frame_id: odom

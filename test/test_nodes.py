@@ -16,6 +16,7 @@ from multileg_ros.core.model import ChainParameters
 from multileg_ros.core.simulation import simulate
 from ros_helpers import start_console_script, stop
 
+STATE_TOPICS = ['joint_states', 'head_pose', 'head_twist']
 DEEP = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
 
 
@@ -92,7 +93,8 @@ def test_walk_runs_both_nodes_in_one_process_like_two(participant, domain_id, tm
     params_file = tmp_path / 'walk.yaml'
     params_file.write_text(yaml.safe_dump({
         'sim_node': {'ros__parameters': {'lock_step': True, 'duration': 20.0,
-                                         'wait_for_subscribers': 1}},
+                                         'wait_for_subscribers': 1,
+                                         'wait_for_topics': STATE_TOPICS}},
         'gait_node': {'ros__parameters': {'gait': 'direct', 'lock_step': True}}}))
     walk = start_console_script('walk', {}, domain_id, ['--params-file', str(params_file)])
     try:
@@ -202,7 +204,8 @@ def test_command_flood_keeps_the_step_and_publish_rate(participant, domain_id, k
     its 100 Hz states and answers its services meanwhile."""
     import time
     from geometry_msgs.msg import TwistStamped
-    sim = start_console_script('sim_node', {'wait_for_subscribers': 1}, domain_id)
+    sim = start_console_script('sim_node', {'wait_for_subscribers': 1,
+                                            'wait_for_topics': STATE_TOPICS}, domain_id)
     try:
         joints = collect(participant, JointState, 'joint_states')
         collect(participant, PoseStamped, 'head_pose')

@@ -1,9 +1,10 @@
-"""``multileg run``: sim_node and gait_node together, without ros2 launch."""
+"""``multileg run``: sim_node and gait_node together, without ros2 launch; ``multileg urdf``."""
 
 import sys
 
 from multileg_ros.cli import processes
-from multileg_ros.cli.common import DOMAIN_ID, non_negative_float, whole_number
+from multileg_ros.cli.common import (add_model_arguments, DOMAIN_ID, model_from_args,
+                                     non_negative_float, UsageError, whole_number)
 from multileg_ros.core import gaits
 
 
@@ -56,6 +57,21 @@ def cmd_run(args):
     return status
 
 
+def cmd_urdf(args):
+    from multileg_ros.ros.urdf import chain_urdf
+    text = chain_urdf(model_from_args(args))
+    if args.out is None:
+        sys.stdout.write(text)
+        return 0
+    try:
+        with open(args.out, 'w') as stream:
+            stream.write(text)
+    except OSError as error:
+        raise UsageError(f'cannot write --out {args.out}: {error.strerror}') from None
+    print(f'wrote {args.out}', file=sys.stderr)
+    return 0
+
+
 def register(commands):
     run = commands.add_parser('run', help='run sim_node and gait_node together')
     run.add_argument('--gait', choices=gaits.GAIT_NAMES, default='constant')
@@ -72,3 +88,9 @@ def register(commands):
     run.add_argument('--domain-id', type=DOMAIN_ID, default=None,
                      help='ROS_DOMAIN_ID for both nodes (default: inherited)')
     run.set_defaults(handler=cmd_run)
+
+    urdf = commands.add_parser('urdf', help="the chain's URDF (as sim_node publishes it on "
+                                            'robot_description)')
+    urdf.add_argument('--out', help='file to write (default: standard output)')
+    add_model_arguments(urdf)
+    urdf.set_defaults(handler=cmd_urdf)

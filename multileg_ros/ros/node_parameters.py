@@ -56,8 +56,12 @@ class ParameterSpec:
     def problem(self, value):
         """Why ``value`` is refused, or ``None``."""
         if self.choices is not None:
-            if value not in self.choices:
-                return f'{self.name} must be one of {", ".join(self.choices)}, got {value!r}'
+            several = isinstance(value, (list, tuple))
+            unknown = [v for v in (value if several else [value]) if v not in self.choices]
+            if unknown:
+                each = 'each entry of ' if several else ''
+                return (f'{each}{self.name} must be one of {", ".join(self.choices)}, '
+                        f'got {unknown[0]!r}')
             return None
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             return None

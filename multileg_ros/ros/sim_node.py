@@ -9,7 +9,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import SetBool, Trigger
 from visualization_msgs.msg import MarkerArray
 
@@ -17,6 +17,7 @@ from multileg_ros.ros import conversions, node_parameters
 from multileg_ros.core.model import ChainParameters
 from multileg_ros.ros.node_main import run_node, STEADY_CLOCK
 from multileg_ros.ros.node_parameters import ParameterSpec
+from multileg_ros.ros.urdf import chain_urdf
 from multileg_ros.core.simulator import ChainSimulator
 
 NODE_NAME = 'sim_node'
@@ -28,9 +29,13 @@ COMMAND_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 # A late subscriber (a lock-step gait_node) still gets the current time.
 CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# As robot_state_publisher offers it: every later subscriber gets the description.
+DESCRIPTION_QOS = CLOCK_QOS
 MAX_CATCH_UP_WALL = 0.1
 LOCK_STEP_RETRY_WALL = 1.0
 
+RUN_TOPICS = ('joint_states', 'head_pose', 'head_twist', 'applied_forces', 'link_forces',
+              '/clock')
 _MODEL = 'model parameter (dimensionless, read-only): '
 PARAMETERS = [
     ParameterSpec('n_links', _MODEL + 'number of links N', 2, 100000, read_only=True),
@@ -69,11 +74,13 @@ PARAMETERS = [
                   'waiting for it', read_only=True),
     ParameterSpec('steps_per_command', 'integration steps per command period in lock_step', 1,
                   1000000, read_only=True),
-    ParameterSpec('wait_for_subscribers', 'hold the start until every topic of the run '
-                  '(joint_states, head_pose, head_twist, applied_forces, link_forces, and /clock '
-                  'when published) has this many subscribers besides sim_node and the gait, '
-                  'e.g. a recorder; in lock_step, also until a gait publishes link_forces',
-                  0, 1000, read_only=True),
+    ParameterSpec('wait_for_subscribers', 'hold the start until each of wait_for_topics has '
+                  'this many subscribers besides sim_node (and, on /clock, the gait), e.g. a '
+                  'recorder; in lock_step, also until a gait publishes link_forces', 0, 1000,
+                  read_only=True),
+    ParameterSpec('wait_for_topics', 'the topics wait_for_subscribers applies to (/clock only '
+                  'when sim_node publishes it, link_forces once a gait publishes it)',
+                  read_only=True, choices=RUN_TOPICS),
     ParameterSpec('publish_clock', 'publish /clock even at real_time_factor 1',
                   read_only=True),
     ParameterSpec('frame_id', 'world frame of head_pose, head_twist and markers',
@@ -105,7 +112,8 @@ def check_parameters(values):
 
 
 class SimNode(Node):
-    """Integrates the body, publishes joint_states, head_pose, head_twist, markers, /clock."""
+    """Integrates the body, publishes joint_states, head_pose, head_twist, markers, /clock
+    and its robot_description."""
 
     NODE_NAME = NODE_NAME
 
@@ -135,6 +143,9 @@ class SimNode(Node):
         self.twist_pub = self.create_publisher(TwistStamped, 'head_twist', STATE_QOS)
         self.applied_pub = self.create_publisher(JointState, 'applied_forces', STATE_QOS)
         self.marker_pub = self.create_publisher(MarkerArray, 'body_markers', 10)
+        self.description_pub = self.create_publisher(String, 'robot_description',
+                                                     DESCRIPTION_QOS)
+        self.description_pub.publish(String(data=chain_urdf(params)))
         self.clock_pub = (self.create_publisher(Clock, '/clock', CLOCK_QOS)
                           if self.owns_time else None)
         # One message per topic, refilled before each publish.
@@ -166,28 +177,29 @@ class SimNode(Node):
         self.wall_origin_ns = time.time_ns()
         self._anchor()
         self.wait_for_subscribers = values['wait_for_subscribers']
+        self.wait_for_topics = [topic for topic in values['wait_for_topics']
+                                if topic != '/clock' or self.clock_pub is not None]
         if self.wait_for_subscribers > 0:
             self.get_logger().info(f'waiting for {self.wait_for_subscribers} subscriber(s) of '
-                                   f'{", ".join(self.recorded_topics())}')
+                                   f'{", ".join(self.wait_for_topics)}')
             self.start_timer = self.create_timer(0.05, self._start_when_subscribed,
                                                   clock=STEADY_CLOCK)
         else:
             self._start()
 
-    def recorded_topics(self):
-        """The topics a recording of this run holds."""
-        topics = ['joint_states', 'head_pose', 'head_twist', 'applied_forces', 'link_forces']
-        return topics + (['/clock'] if self.clock_pub is not None else [])
-
     def _start_when_subscribed(self):
-        """Start once every topic of the run has its subscribers (a recorder), so that a
+        """Start once each awaited topic has its subscribers (a recorder), so that a
         recording holds every message from the first state on."""
         gaits = {(info.node_namespace, info.node_name)
                  for info in self.get_publishers_info_by_topic('link_forces')}
         if self.lock_step and not gaits:
             return
-        own = gaits | {(self.get_namespace(), self.get_name())}
-        for topic in self.recorded_topics():
+        this_node = {(self.get_namespace(), self.get_name())}
+        for topic in self.wait_for_topics:
+            if topic == 'link_forces' and not gaits:
+                continue  # a recorder subscribes once a gait publishes
+            # A gait listens to /clock to follow the simulator: it is no recorder.
+            own = this_node | gaits if topic == '/clock' else this_node
             others = [info for info in self.get_subscriptions_info_by_topic(topic)
                       if (info.node_namespace, info.node_name) not in own]
             if len(others) < self.wait_for_subscribers:

@@ -1,0 +1,48 @@
+<?xml version="1.0"?>
+<!--
+  sim_node and gait_node of the multi-link body, with their config files as parameter files;
+  record:=true adds bag_recorder, and sim_node then waits for it before the first state.
+
+    ros2 launch multileg_ros walk.launch.xml gait:=direct
+    ros2 launch multileg_ros walk.launch.xml gait:=retrograde lock_step:=true record:=true
+-->
+<launch>
+  <arg name="gait" default="direct" description="constant, direct or retrograde"/>
+  <arg name="n_links" default="10" description="number of links N of both nodes"/>
+  <arg name="real_time_factor" default="1.0"
+       description="1: wall clock, k: k times faster, 0: as fast as possible"/>
+  <arg name="lock_step" default="false"
+       description="the simulator waits for each command (repeatable runs)"/>
+  <arg name="use_sim_time" default="false"
+       description="both nodes on the simulator's /clock (set it with real_time_factor != 1)"/>
+  <arg name="record" default="false" description="start bag_recorder too"/>
+  <arg name="bag" default="walk_bag" description="directory of the new bag (with record)"/>
+
+  <!-- With record, sim_node holds its first state until the recorder listens. -->
+  <let name="subscribers_to_wait_for" value="0"/>
+  <let name="subscribers_to_wait_for" value="1" if="$(var record)"/>
+
+  <node pkg="multileg_ros" exec="sim_node" name="sim_node" output="screen">
+    <param from="$(find-pkg-share multileg_ros)/config/sim_node.yaml"/>
+    <param name="n_links" value="$(var n_links)"/>
+    <param name="real_time_factor" value="$(eval 'float($(var real_time_factor))')"/>
+    <param name="lock_step" value="$(var lock_step)"/>
+    <param name="use_sim_time" value="$(var use_sim_time)"/>
+    <param name="wait_for_subscribers" value="$(var subscribers_to_wait_for)"/>
+  </node>
+
+  <node pkg="multileg_ros" exec="gait_node" name="gait_node" output="screen">
+    <param from="$(find-pkg-share multileg_ros)/config/gait_node.yaml"/>
+    <param name="gait" value="$(var gait)"/>
+    <param name="n_links" value="$(var n_links)"/>
+    <param name="lock_step" value="$(var lock_step)"/>
+    <param name="use_sim_time" value="$(var use_sim_time)"/>
+  </node>
+
+  <node pkg="multileg_ros" exec="bag_recorder" name="bag_recorder" output="screen"
+        if="$(var record)">
+    <param from="$(find-pkg-share multileg_ros)/config/bag_recorder.yaml"/>
+    <param name="output" value="$(var bag)"/>
+    <param name="use_sim_time" value="$(var use_sim_time)"/>
+  </node>
+</launch>

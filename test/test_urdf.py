@@ -1,0 +1,91 @@
+"""The chain's URDF against the model's kinematics, by an independent URDF library (yourdfpy)."""
+
+import math
+import subprocess
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped, TwistStamped
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from multileg_ros.core import model
+from multileg_ros.core.model import ChainParameters
+from multileg_ros.ros import conversions
+from ros_helpers import BIN, start_console_script, stop
+import yourdfpy
+
+STATE_TOPICS = ['joint_states', 'head_pose', 'head_twist']
+
+
+def joint_positions(urdf_path, joint_angles, head_pose):
+    """Origins of link1 ... linkN and tail in the world, by yourdfpy's forward kinematics."""
+    robot = yourdfpy.URDF.load(str(urdf_path), load_meshes=False,
+                               build_collision_scene_graph=False)
+    robot.update_cfg({f'joint{j + 1}': angle for j, angle in enumerate(joint_angles)})
+    x, y, yaw = head_pose
+    world = np.array([[math.cos(yaw), -math.sin(yaw), 0, x], [math.sin(yaw), math.cos(yaw), 0, y],
+                      [0, 0, 1, 0], [0, 0, 0, 1]])
+    frames = [f'link{i}' for i in range(1, len(joint_angles) + 2)] + ['tail']
+    return np.array([(world @ robot.get_transform(frame, 'link1'))[:2, 3] for frame in frames])
+
+
+def q_of(head_pose, joint_angles):
+    x, y, yaw = head_pose
+    return np.concatenate(([x, y], yaw - np.concatenate(([0.0], np.cumsum(joint_angles)))))
+
+
+def test_offline_urdf_fk_is_the_models_link_endpoints(tmp_path):
+    path = tmp_path / 'chain.urdf'
+    result = subprocess.run([str(BIN / 'multileg'), 'urdf', '--n-links', '7', '--link-length',
+                             '0.8', '--out', str(path)], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    params = ChainParameters(n_links=7, link_length=0.8)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        phi = rng.uniform(-1.2, 1.2, size=6)
+        head = (rng.normal(), rng.normal(), rng.uniform(-math.pi, math.pi))
+        np.testing.assert_allclose(joint_positions(path, phi, head),
+                                   model.link_endpoints(q_of(head, phi), params), rtol=0,
+                                   atol=1e-9)
+
+
+def test_published_description_places_every_joint_where_the_model_does(participant,
+                                                                        domain_id, tmp_path):
+    sim = start_console_script('sim_node', {'n_links': 6, 'perturbation': 0.4, 'seed': 5,
+                                            'real_time_factor': 0.0, 'duration': 3.0,
+                                            'wait_for_subscribers': 1,
+                                            'wait_for_topics': STATE_TOPICS}, domain_id)
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    deep = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
+    node = participant.node
+    received = {'description': [], 'joints': [], 'poses': []}
+    try:
+        node.create_subscription(String, 'robot_description', received['description'].append,
+                                 latched)
+        node.create_subscription(JointState, 'joint_states', received['joints'].append, deep)
+        node.create_subscription(PoseStamped, 'head_pose', received['poses'].append, deep)
+        node.create_subscription(TwistStamped, 'head_twist', lambda _: None, deep)
+        participant.spin_until(lambda: sim.poll() is not None, 60.0, 'sim_node to finish')
+        participant.spin_for(0.5)
+    finally:
+        status, log = stop(sim)
+    assert status == 0, log
+    assert len(received['description']) == 1
+    path = tmp_path / 'published.urdf'
+    path.write_text(received['description'][0].data)
+    poses = {conversions.time_ns_of(p.header.stamp): p for p in received['poses']}
+    params = ChainParameters(n_links=6)
+    checked = 0
+    for joints in received['joints'][::60]:
+        pose = poses[conversions.time_ns_of(joints.header.stamp)]
+        head = (pose.pose.position.x, pose.pose.position.y,
+                conversions.yaw_of(pose.pose.orientation))
+        phi = np.array(joints.position)
+        assert list(joints.name) == [f'joint{j}' for j in range(1, 6)]
+        np.testing.assert_allclose(joint_positions(path, phi, head),
+                                   model.link_endpoints(q_of(head, phi), params), rtol=0,
+                                   atol=1e-9)
+        checked += 1
+    assert checked >= 5 and np.max(np.abs(phi)) > 0.1
