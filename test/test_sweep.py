@@ -102,7 +102,8 @@ def test_dask_local_cluster_gives_the_same_table(tmp_path):
 
 
 @pytest.mark.parametrize('axis, message', [
-    ('speed=1:2:3', "unknown axis 'speed'"),
+    ('speed=1:2:3', "unknown parameter 'speed'"),
+    ('mass=1,2', 'mass is read-only'),
     ('phase_lag=1:2', 'cannot read'),
     ('phase_lag=1:2:0', 'cannot read'),
     ('period=0,1', 'period must be positive'),

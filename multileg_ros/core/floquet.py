@@ -128,8 +128,9 @@ def symmetry_generators(state, params):
 def flow_batch(params, gait_list, states, steps):
     """Integrate body b of ``states`` over one period of ``gait_list[b]`` (``steps`` RK4 steps).
 
-    Each body gets its own step ``period_b / steps``; the forces follow each gait at the
-    RK4 stage times.  The bodies run in parallel in compiled code.
+    ``params`` is one body for all, or a list with one per state (of the same N).  Each body
+    gets its own step ``period_b / steps``; the forces follow each gait at the RK4 stage
+    times.  The bodies run in parallel in compiled code.
 
     Returns
     -------
@@ -137,10 +138,11 @@ def flow_batch(params, gait_list, states, steps):
     """
     states = np.ascontiguousarray(states, dtype=float)
     waves = wave_array(gait_list)
+    physical = (np.stack([p.physical for p in params]) if isinstance(params, (list, tuple))
+                else np.tile(params.physical, (len(states), 1)))
     out = np.empty((2,) + states.shape)
     failed = np.empty(len(states), dtype=np.int64)
-    integrators.rk4_batch(states, waves, waves[:, 2] / steps, steps, 0, params.physical, out,
-                          failed)
+    integrators.rk4_batch(states, waves, waves[:, 2] / steps, steps, 0, physical, out, failed)
     if np.any(failed >= 0):
         raise RuntimeError(f'the flow of body {np.flatnonzero(failed >= 0)[0]} became '
                            'non-finite within one period')
@@ -152,6 +154,7 @@ def monodromies(params, gait_list, states0, steps=DEFAULT_STEPS_PER_PERIOD,
     """Jacobians of the one-period flow maps at ``states0[g]`` under ``gait_list[g]``.
 
     Central differences; every perturbed body of every gait is integrated in one batch.
+    ``params`` is one body for all gaits, or a list with one per gait (of the same N).
 
     Returns
     -------
@@ -166,7 +169,10 @@ def monodromies(params, gait_list, states0, steps=DEFAULT_STEPS_PER_PERIOD,
     batch = np.concatenate([np.concatenate((s[None, :], s + perturbations, s - perturbations))
                             for s in states0])
     group = 2 * size + 1
-    end = flow_batch(params, [g for g in gait_list for _ in range(group)], batch, steps)
+    body_list = (None if not isinstance(params, (list, tuple))
+                 else [p for p in params for _ in range(group)])
+    end = flow_batch(body_list or params, [g for g in gait_list for _ in range(group)], batch,
+                     steps)
     end = end.reshape(len(states0), group, size)
     matrices = np.swapaxes(end[:, 1:size + 1] - end[:, size + 1:], 1, 2) / (2.0 * epsilon)
     return matrices, end[:, 0]

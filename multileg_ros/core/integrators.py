@@ -108,7 +108,7 @@ def _rk4_body(state0, wave, step, steps_per_sample, hold_steps, physical, out):
 
 @parallel_jit
 def rk4_batch(states0, waves, steps, steps_per_sample, hold_steps, physical, out, failed):
-    """Integrate B bodies with fixed RK4 steps, in parallel over the cores.
+    """Integrate B bodies (of the same N) with fixed RK4 steps, in parallel over the cores.
 
     Parameters
     ----------
@@ -122,7 +122,8 @@ def rk4_batch(states0, waves, steps, steps_per_sample, hold_steps, physical, out
     hold_steps : int
         0: forces follow the wave at the stage times; k > 0: the wave is sampled every k
         steps and held.
-    physical : ndarray, shape (7,)
+    physical : ndarray, shape (B, 7)
+        Each body's physical parameters (:func:`multileg_ros.core.kernel.physical_array`).
     out : ndarray, shape (T, B, 2 (N+2))
         Sample s is the state after ``s * steps_per_sample`` steps.
     failed : ndarray of int64, shape (B,)
@@ -130,7 +131,7 @@ def rk4_batch(states0, waves, steps, steps_per_sample, hold_steps, physical, out
     """
     for body in numba.prange(states0.shape[0]):
         failed[body] = _rk4_body(states0[body], waves[body], steps[body], steps_per_sample,
-                                 hold_steps, physical, out[:, body])
+                                 hold_steps, physical[body], out[:, body])
 
 
 # Dormand-Prince 5(4): the tableau of scipy.integrate.RK45.

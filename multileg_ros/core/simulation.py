@@ -187,7 +187,8 @@ def integrate_waves(params, gait_list, states0, time, method='RK45', rtol=1e-3, 
                       else _whole_multiple(hold_interval, step, 'hold_interval'))
         failed = np.empty(n_bodies, dtype=np.int64)
         integrators.rk4_batch(states0, waves, np.full(n_bodies, float(step)),
-                              steps_per_sample, hold_steps, params.physical, out, failed)
+                              steps_per_sample, hold_steps, np.tile(params.physical,
+                                                                    (n_bodies, 1)), out, failed)
         for body in np.flatnonzero(failed >= 0):
             raise RuntimeError(f'the state of body {body} became non-finite before '
                                f't = {time[failed[body]]:.6g}')

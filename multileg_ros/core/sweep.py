@@ -19,57 +19,19 @@ from pathlib import Path
 
 import numpy as np
 
-from multileg_ros.core import floquet, gaits
+from multileg_ros.core import floquet
 from multileg_ros.core.analysis import largest_late_amplitude
-from multileg_ros.core.model import ChainParameters
 from multileg_ros.core.simulation import initial_state, simulate_batch
+from multileg_ros.core.study_parameters import parse_axis, PARAMETERS, study_point
 
 __all__ = ['AXES', 'parse_axis', 'SweepSpec', 'run_batch', 'run_sweep', 'write_table',
            'plot_sweep', 'COLUMNS']
 
-GAIT_AXES = ('phase_lag', 'period', 'amplitude')
-BODY_AXES = ('spring_stiffness', 'damper_coefficient', 'drag_across', 'n_links')
-AXES = GAIT_AXES + BODY_AXES
-ALIASES = {'k': 'spring_stiffness', 'd': 'damper_coefficient', 'c_y': 'drag_across',
-           'N': 'n_links', 'lag': 'phase_lag'}
-COLUMNS = METRIC_COLUMNS = ('leading_exponent', 'late_amplitude', 'late_head_speed', 'mean_power',
-                  'cost_of_transport', 'onset_time', 'growth_rate')
+AXES = PARAMETERS
+COLUMNS = METRIC_COLUMNS = ('leading_exponent', 'late_amplitude', 'late_head_speed',
+                            'mean_power', 'cost_of_transport', 'onset_time', 'growth_rate')
+EXPONENT_COLUMNS = ('leading_exponent',)
 FLOQUET_STEPS = 200
-
-
-def parse_axis(text):
-    """``name=start:stop:count`` or ``name=v1,v2,...`` -> ``(name, values)``.
-
-    Raises
-    ------
-    ValueError
-        Naming the axis and what is wrong with it.
-    """
-    name, sep, spec = text.partition('=')
-    name = ALIASES.get(name.strip(), name.strip())
-    if not sep or not spec:
-        raise ValueError(f'axis {text!r}: expected NAME=START:STOP:COUNT or NAME=V1,V2,...')
-    if name not in AXES:
-        raise ValueError(f'unknown axis {name!r}; choose from {", ".join(AXES)}')
-    try:
-        if ':' in spec:
-            start, stop, count = spec.split(':')
-            count = int(count)
-            if count < 1:
-                raise ValueError
-            values = np.linspace(float(start), float(stop), count).tolist()
-        else:
-            values = [float(v) for v in spec.split(',')]
-    except ValueError:
-        raise ValueError(f'axis {name}: cannot read {spec!r} as START:STOP:COUNT (COUNT >= 1) '
-                         'or a list of numbers') from None
-    if not all(math.isfinite(v) for v in values):
-        raise ValueError(f'axis {name}: values must be finite')
-    if name == 'n_links':
-        if any(v != int(v) or v < 2 for v in values):
-            raise ValueError(f'axis n_links: values must be whole numbers >= 2, got {values}')
-        values = [int(v) for v in values]
-    return name, values
 
 
 @dataclass
@@ -83,6 +45,9 @@ class SweepSpec:
     output_interval: float = 0.1
     perturbation: float = 1e-6
     seed: int = 0
+    exponent_only: bool = False
+    floquet_steps: int = FLOQUET_STEPS
+    fixed: dict = None
 
     def __post_init__(self):
         names = [name for name, _ in self.axes]
@@ -90,8 +55,9 @@ class SweepSpec:
             raise ValueError('give at least one --axis')
         if len(set(names)) != len(names):
             raise ValueError(f'an axis is given twice: {", ".join(names)}')
-        if self.gait_name not in ('direct', 'retrograde', 'constant'):
-            raise ValueError(f'unknown gait {self.gait_name!r}')
+        overlap = set(self.fixed or {}) & set(names)
+        if overlap:
+            raise ValueError(f'{sorted(overlap)[0]} is both an axis and set')
         for _, values in self.points():
             self.body_of(values)
             self.gait_of(values)
@@ -104,7 +70,9 @@ class SweepSpec:
     def as_dict(self):
         return {'axes': [[n, list(v)] for n, v in self.axes], 'gait_name': self.gait_name,
                 't_end': self.t_end, 'step': self.step, 'output_interval': self.output_interval,
-                'perturbation': self.perturbation, 'seed': self.seed}
+                'perturbation': self.perturbation, 'seed': self.seed,
+                'exponent_only': self.exponent_only, 'floquet_steps': self.floquet_steps,
+                'fixed': dict(self.fixed or {})}
 
     def points(self):
         """``[(index, {axis: value})]`` over the grid."""
@@ -113,19 +81,15 @@ class SweepSpec:
         return [(index, dict(zip(names, values))) for index, values in enumerate(grid)]
 
     def body_of(self, values):
-        body = {name: values[name] for name in BODY_AXES if name in values}
-        return ChainParameters(**body)
+        return study_point(self.gait_name, {**(self.fixed or {}), **values})[0]
 
     def gait_of(self, values):
-        wave = {name: values[name] for name in GAIT_AXES if name in values}
-        lag = wave.pop('phase_lag', gaits.PAPER_PHASE_LAG)
-        if self.gait_name == 'constant' or 'phase_lag' not in values:
-            return gaits.make_gait(self.gait_name, phase_lag=lag, **wave)
-        # The lag axis runs through retrograde (< 0), synchronous (0) and direct (> 0).
-        return gaits.WaveGait(phase_lag=lag, name=f'lag {lag:+.3f}', **{
-            'amplitude': wave.get('amplitude', gaits.PAPER_AMPLITUDE),
-            'offset': gaits.PAPER_OFFSET,
-            'period': wave.get('period', gaits.PAPER_PERIOD)})
+        return study_point(self.gait_name, {**(self.fixed or {}), **values})[1]
+
+    @property
+    def columns(self):
+        """The metrics each row holds."""
+        return EXPONENT_COLUMNS if self.exponent_only else METRIC_COLUMNS
 
     def batches(self, max_batch=50, skip=(), workers=1):
         """Points grouped by body, split evenly into chunks of at most ``max_batch``.
@@ -147,7 +111,7 @@ class SweepSpec:
         return chunks
 
 
-def _floquet_exponents(params, gait_list, steps=FLOQUET_STEPS):
+def _floquet_exponents(params, gait_list, steps):
     """Leading Floquet exponent of each gait's straight walk, all in one batched flow."""
     states0 = np.stack([floquet.periodic_straight_walk(params, g) for g in gait_list])
     matrices, _ = floquet.monodromies(params, gait_list, states0, steps)
@@ -166,11 +130,14 @@ def run_batch(spec_dict, members):
     spec = SweepSpec.from_dict(spec_dict)
     params = spec.body_of(members[0][1])
     gait_list = [spec.gait_of(values) for _, values in members]
+    exponents = _floquet_exponents(params, gait_list, spec.floquet_steps)
+    if spec.exponent_only:
+        return [{'index': index, **values, 'leading_exponent': exponent}
+                for (index, values), exponent in zip(members, exponents)]
     states0 = np.stack([initial_state(params, perturbation=spec.perturbation, seed=spec.seed)
                         for _ in members])
     result = simulate_batch(params, gait_list, spec.t_end, spec.step, spec.output_interval,
                             states0=states0)
-    exponents = _floquet_exponents(params, gait_list)
     rows = []
     for b, ((index, values), exponent) in enumerate(zip(members, exponents)):
         metrics = result.metrics(b)
@@ -250,7 +217,7 @@ def run_sweep(spec, out_dir, engine='local', workers=None, scheduler=None, max_b
         else:
             _run_on_dask(spec_dict, batches, scheduler, workers, collect)
     rows = [done[i] for i in sorted(done)]
-    write_table(out_dir / 'sweep.csv', rows, [name for name, _ in spec.axes])
+    write_table(out_dir / 'sweep.csv', rows, [name for name, _ in spec.axes], spec.columns)
     return rows
 
 
@@ -273,10 +240,10 @@ def _run_on_dask(spec_dict, batches, scheduler, workers, collect):
             cluster.close()
 
 
-def write_table(path, rows, axis_names):
+def write_table(path, rows, axis_names, metric_columns=METRIC_COLUMNS):
     """A tidy CSV: one row per point, the axes then the metrics."""
     import csv
-    columns = ['index'] + list(axis_names) + list(METRIC_COLUMNS)
+    columns = ['index'] + list(axis_names) + list(metric_columns)
     with open(path, 'w', newline='') as stream:
         writer = csv.DictWriter(stream, fieldnames=columns, extrasaction='ignore')
         writer.writeheader()

@@ -1,0 +1,442 @@
+"""Where the straight walk breaks, what kind of instability it is, and what grows beyond it.
+
+- :func:`critical_value`: the value of one parameter where the leading Floquet exponent of
+  the straight walk crosses zero (Brent's method on the exponent), the critical multiplier
+  and the bifurcation it implies, and the critical mode along the body;
+- :func:`trace_boundary`: the neutral curve of a two-parameter map, one root per column and
+  sign change, all refined together (batched regula falsi, Illinois variant);
+- :func:`continuation`: the saturated undulation across the boundary, each point started from
+  the saturated state of its neighbour, swept up and then down, and the verdict on the kind
+  of bifurcation (supercritical or subcritical).
+
+For the constant force the straight walk is an equilibrium of the shape dynamics: its type
+and mode come from the eigenvalues of the linearised steady walk (their frequency is the true
+one; a multiplier over the gait's nominal period only gives it modulo ``2 pi / T``).
+"""
+
+from dataclasses import asdict, dataclass, field
+import math
+
+import numpy as np
+from scipy.optimize import brentq
+
+from multileg_ros.core import floquet
+from multileg_ros.core.simulation import initial_state, integrate_waves, sample_times
+from multileg_ros.core.study_parameters import canonical, default_value, study_point
+
+__all__ = ['CriticalMode', 'CriticalResult', 'leading_floquet', 'critical_value',
+           'trace_boundary', 'continuation', 'Branch', 'DEFAULT_STEPS']
+
+DEFAULT_STEPS = 600
+ROOT_RTOL = 1e-9
+ANGLE_TOLERANCE = 1e-3
+EXPANSION_FACTOR = 2.0
+EXPANSION_STEPS = 8
+
+
+@dataclass
+class CriticalMode:
+    """The critical mode as joint angles along the body.
+
+    Attributes
+    ----------
+    amplitude : list of float
+        ``|phi_j|`` of joints 1 ... N-1, the largest 1.
+    phase : list of float
+        ``arg phi_j`` [rad] relative to joint 1, unwrapped along the body.
+    direction : str
+        ``head-to-tail``, ``tail-to-head`` or ``standing``.
+    wavelength_links : float or None
+        ``2 pi / |mean phase step per joint|`` (None for a standing mode).
+    """
+
+    amplitude: list
+    phase: list
+    direction: str
+    wavelength_links: float = None
+
+
+@dataclass
+class CriticalResult:
+    """Result of :func:`critical_value`."""
+
+    gait: str
+    parameter: str
+    critical_value: float
+    type: str
+    multiplier_abs: float
+    multiplier_angle: float
+    mode: CriticalMode
+    bracket: tuple
+    exponents_at_bracket: tuple
+    fixed: dict = field(default_factory=dict)
+    frequency: float = None
+
+    def as_dict(self):
+        return asdict(self)
+
+
+def _shape_basis(state, params):
+    """Orthonormal bases of the symmetry directions and of their complement."""
+    generators = floquet.symmetry_generators(state, params)
+    basis, _ = np.linalg.qr(np.concatenate((generators, np.eye(state.size)), axis=1))
+    return basis[:, :generators.shape[1]], basis[:, generators.shape[1]:]
+
+
+def _leading_eigen(matrix, state, params, key):
+    """Leading eigenvalue of ``matrix`` on the shape space (by ``key``) and its eigenvector
+    in the full space; of a complex pair, the member with positive imaginary part."""
+    _, shape = _shape_basis(state, params)
+    values, vectors = np.linalg.eig(shape.T @ matrix @ shape)
+    best = np.argmax(key(values) + 1e-12 * np.sign(values.imag))
+    value, vector = values[best], shape @ vectors[:, best]
+    if value.imag < 0:
+        value, vector = value.conjugate(), vector.conjugate()
+    return value, vector
+
+
+def leading_floquet(points, gait_name, steps=DEFAULT_STEPS):
+    """Leading Floquet exponent, multiplier and mode at many study points, batched.
+
+    Parameters
+    ----------
+    points : list of dict
+        Study points (:func:`multileg_ros.core.study_parameters.study_point`).
+    gait_name : str
+    steps : int
+        RK4 steps per forcing period.
+
+    Returns
+    -------
+    list of (exponent, multiplier, eigenvector)
+    """
+    built = [study_point(gait_name, values) for values in points]
+    results = [None] * len(points)
+    by_size = {}
+    for index, (body, _) in enumerate(built):
+        by_size.setdefault(body.n_links, []).append(index)
+    for indices in by_size.values():
+        bodies = [built[i][0] for i in indices]
+        gait_list = [built[i][1] for i in indices]
+        states0 = np.stack([floquet.periodic_straight_walk(b, g)
+                            for b, g in zip(bodies, gait_list)])
+        matrices, _ = floquet.monodromies(bodies, gait_list, states0, steps)
+        for i, body, gait, state, matrix in zip(indices, bodies, gait_list, states0, matrices):
+            multiplier, vector = _leading_eigen(matrix, state, body, np.abs)
+            results[i] = (float(np.log(abs(multiplier)) / gait.period), multiplier, vector)
+    return results
+
+
+def observed_mode(body, gait, vector, periods=12, samples_per_period=60, size=1e-7):
+    """The critical mode as the body performs it, and its frequency [cycles/time].
+
+    A multiplier gives the mode's frequency only modulo the forcing's, so the direction of
+    travel is read off the motion: the periodic walk is displaced by ``size`` along the mode,
+    run for ``periods`` periods, and each joint's complex amplitude taken at the dominant
+    frequency of the joint angles.
+
+    Returns
+    -------
+    (CriticalMode, float)
+    """
+    state0 = floquet.periodic_straight_walk(body, gait)
+    direction = np.real(vector) if np.linalg.norm(np.real(vector)) > 1e-3 else np.imag(vector)
+    start = state0 + size * direction / np.max(np.abs(direction))
+    step = gait.period / (10 * samples_per_period)
+    time = sample_times(periods * gait.period, 10 * step)
+    states = integrate_waves(body, [gait], start[None], time, 'rk4', step=step)[:, 0]
+    theta = states[:, 2:body.n_links + 2]
+    phi = (theta[:, :-1] - theta[:, 1:]) / size
+    spectrum = np.fft.rfft(phi - phi.mean(axis=0), axis=0)
+    peak = 1 + int(np.argmax(np.sum(np.abs(spectrum[1:]) ** 2, axis=1)))
+    frequency = peak / (time[-1] + time[1])
+    # The positive-frequency bin of A cos(2 pi f t + psi) is proportional to A exp(i psi).
+    return joint_mode(spectrum[peak], standing=False), float(frequency)
+
+
+def joint_mode(phi, standing):
+    """A :class:`CriticalMode` from the complex amplitudes ``phi`` of the joint angles,
+    ``phi_j(t) ~ |phi_j| cos(omega t + arg phi_j)`` with ``omega > 0``."""
+    phi = np.asarray(phi)
+    amplitude = np.abs(phi) / np.max(np.abs(phi))
+    reference = phi[0] if abs(phi[0]) > 1e-9 * np.max(np.abs(phi)) else phi[np.argmax(amplitude)]
+    phase = np.unwrap(np.angle(phi * np.conj(reference)))
+    if standing or len(phi) < 2:
+        return CriticalMode(amplitude.tolist(), phase.tolist(), 'standing')
+    # A crest runs towards the joints that lag: phase falling along the body, head to tail.
+    weights = amplitude[:-1] * amplitude[1:]
+    step = float(np.sum(weights * np.diff(phase)) / np.sum(weights))
+    if abs(step) < 1e-6:
+        return CriticalMode(amplitude.tolist(), phase.tolist(), 'standing')
+    direction = 'head-to-tail' if step < 0 else 'tail-to-head'
+    return CriticalMode(amplitude.tolist(), phase.tolist(), direction, 2.0 * math.pi / abs(step))
+
+
+def _exponent_function(gait_name, name, fixed, steps):
+    cache = {}
+
+    def exponent(value):
+        if value not in cache:
+            cache[value] = leading_floquet([{**fixed, name: value}], gait_name, steps)[0][0]
+        return cache[value]
+    return exponent
+
+
+def _find_bracket(exponent, name, start):
+    """The nearest sign change of the exponent around ``start``, expanding geometrically
+    (phase_lag: a scan of -pi ... pi)."""
+    if name == 'phase_lag':
+        grid = np.linspace(-math.pi, math.pi, 25)
+        signs = np.sign([exponent(v) for v in grid])
+        changes = [i for i in range(len(grid) - 1) if signs[i] * signs[i + 1] <= 0]
+        if changes:
+            best = min(changes, key=lambda i: abs(0.5 * (grid[i] + grid[i + 1]) - start))
+            return float(grid[best]), float(grid[best + 1])
+        raise ValueError(f'no crossing of the leading exponent for phase_lag in -pi ... pi '
+                         f'({exponent(grid[0]):+.4g} at -pi, {exponent(grid[-1]):+.4g} at pi)')
+    if not start > 0.0:
+        raise ValueError(f'give --bracket for {name} (its default {start:g} is not positive)')
+    here = exponent(start)
+    low = high = start
+    for _ in range(EXPANSION_STEPS):
+        low, high = low / EXPANSION_FACTOR, high * EXPANSION_FACTOR
+        for a, b in ((low, low * EXPANSION_FACTOR), (high / EXPANSION_FACTOR, high)):
+            if exponent(a) * exponent(b) <= 0.0:
+                return a, b
+    raise ValueError(f'no crossing of the leading exponent for {name} in {low:.4g} ... '
+                     f'{high:.4g} ({exponent(low):+.4g} at {low:.4g}, {here:+.4g} at {start:g}, '
+                     f'{exponent(high):+.4g} at {high:.4g}); give --bracket')
+
+
+def _check_fixed(name, fixed):
+    fixed = dict(fixed or {})
+    if name in fixed:
+        raise ValueError(f'{name} is the parameter searched; it cannot be set too')
+    return fixed
+
+
+def critical_value(gait_name, name, bracket=None, fixed=None, steps=DEFAULT_STEPS):
+    """The value of ``name`` at which the straight walk under ``gait_name`` turns unstable.
+
+    Parameters
+    ----------
+    gait_name : {'constant', 'direct', 'retrograde'}
+    name : str
+        A study parameter other than ``n_links`` (or an alias).
+    bracket : (float, float), optional
+        Where to look; the exponent must change sign between its ends.  Default: expand
+        geometrically from the paper's value until it does.
+    fixed : dict, optional
+        Values of the other parameters (defaults: the paper's).
+    steps : int
+        RK4 steps per forcing period of the Floquet analysis.
+
+    Returns
+    -------
+    CriticalResult
+        The root to a relative accuracy well below 1e-6.
+
+    Raises
+    ------
+    ValueError
+        For a bad parameter, bracket or value, or no crossing (with the exponents seen).
+    """
+    name = canonical(name)
+    if name == 'n_links':
+        raise ValueError('n_links is a whole number: there is no crossing to refine (use '
+                         'multileg sweep over n_links)')
+    fixed = _check_fixed(name, fixed)
+    study_point(gait_name, fixed)
+    exponent = _exponent_function(gait_name, name, fixed, steps)
+    if bracket is None:
+        low, high = _find_bracket(exponent, name, default_value(gait_name, name))
+    else:
+        low, high = (float(v) for v in bracket)
+        if not (math.isfinite(low) and math.isfinite(high) and low < high):
+            raise ValueError(f'--bracket {low:g},{high:g}: need finite LO < HI')
+        for value in (low, high):
+            study_point(gait_name, {**fixed, name: value})
+        if exponent(low) * exponent(high) > 0.0:
+            raise ValueError(f'no crossing of the leading exponent for {name} in [{low:g}, '
+                             f'{high:g}]: {exponent(low):+.4g} at {low:g}, '
+                             f'{exponent(high):+.4g} at {high:g}')
+    root = brentq(exponent, low, high, xtol=1e-14, rtol=ROOT_RTOL)
+    body, gait = study_point(gait_name, {**fixed, name: root})
+    [(_, multiplier, vector)] = leading_floquet([{**fixed, name: root}], gait_name, steps)
+    angle = float(abs(np.angle(multiplier)))
+    if gait_name == 'constant':
+        jacobian, state = floquet.steady_walk_jacobian(body, gait.forces(0.0, body.n_links))
+        eigenvalue, _ = _leading_eigen(jacobian, state, body, np.real)
+        oscillating = abs(eigenvalue.imag) > 1e-6
+        kind = ('Hopf bifurcation (flutter: a complex pair of eigenvalues crosses)'
+                if oscillating else 'divergence (a real eigenvalue crosses zero)')
+    elif angle < ANGLE_TOLERANCE:
+        oscillating, kind = False, 'divergence (multiplier +1)'
+    elif math.pi - angle < ANGLE_TOLERANCE:
+        oscillating, kind = False, 'period doubling (multiplier -1)'
+    else:
+        oscillating = True
+        kind = ('Neimark-Sacker bifurcation (flutter: a complex pair of multipliers crosses '
+                'the unit circle)')
+    mode, frequency = observed_mode(body, gait, vector)
+    if not oscillating:
+        mode = joint_mode(np.array(mode.amplitude) * np.exp(1j * np.array(mode.phase)), True)
+    return CriticalResult(gait_name, name, float(root), kind, float(abs(multiplier)), angle,
+                          mode, (low, high), (exponent(low), exponent(high)), fixed, frequency)
+
+
+def trace_boundary(gait_name, x_name, y_name, rows, fixed=None, steps=DEFAULT_STEPS,
+                   rtol=1e-6, max_iterations=60):
+    """The neutral curve of a map: for each x, every y where the exponent changes sign.
+
+    Parameters
+    ----------
+    rows : list of dict
+        Grid points with ``x_name``, ``y_name`` and ``leading_exponent``.
+
+    Returns
+    -------
+    list of (x, y)
+        Sorted by x, then y.
+    """
+    y_name = canonical(y_name)
+    if y_name == 'n_links':
+        raise ValueError('--y n_links: a whole number; the boundary needs a continuous '
+                         'parameter on the y axis')
+    fixed = dict(fixed or {})
+    brackets = []
+    for x in sorted({row[x_name] for row in rows}):
+        column = sorted((row[y_name], row['leading_exponent']) for row in rows
+                        if row[x_name] == x)
+        for (y_a, f_a), (y_b, f_b) in zip(column[:-1], column[1:]):
+            if f_a == 0.0:
+                brackets.append([x, y_a, y_a, f_a, f_a])
+            elif f_a * f_b < 0.0:
+                brackets.append([x, y_a, y_b, f_a, f_b])
+    # Illinois: regula falsi that halves the value at the end it keeps.
+    pending = [b for b in brackets if b[1] != b[2]]
+    for _ in range(max_iterations):
+        if not pending:
+            break
+        guesses = [b[2] - b[4] * (b[2] - b[1]) / (b[4] - b[3]) for b in pending]
+        values = leading_floquet([{**fixed, x_name: b[0], y_name: y}
+                                  for b, y in zip(pending, guesses)], gait_name, steps)
+        for bracket, y, (f_y, _, _) in zip(pending, guesses, values):
+            if f_y * bracket[4] < 0.0:
+                bracket[1], bracket[3] = bracket[2], bracket[4]
+            else:
+                bracket[3] *= 0.5
+            bracket[2], bracket[4] = y, f_y
+            if f_y == 0.0:
+                bracket[1] = bracket[2] = y
+        pending = [b for b in pending
+                   if abs(b[2] - b[1]) > rtol * max(abs(b[2]), 1e-12)]
+    return sorted((b[0], 0.5 * (b[1] + b[2])) for b in brackets)
+
+
+@dataclass
+class Branch:
+    """The saturated undulation along one parameter (:func:`continuation`)."""
+
+    parameter: str
+    values: list
+    amplitude_up: list
+    speed_up: list
+    amplitude_down: list
+    speed_down: list
+    exponents: list
+    critical_value: float = None
+    verdict: str = ''
+    fitted_exponent: float = None
+    hysteresis_width: float = None
+    onset_from_branch: float = None
+
+
+def _run_point(gait_name, values, state, t_settle, t_measure, step, output_interval):
+    body, gait = study_point(gait_name, values)
+    time = sample_times(t_settle + t_measure, output_interval)
+    states = integrate_waves(body, [gait], state[None], time, 'rk4', step=step)[:, 0]
+    late = time >= t_settle - 1e-9
+    theta = states[late, 2:body.n_links + 2]
+    phi = theta[:, :-1] - theta[:, 1:]
+    n = body.n_coordinates
+    speed = np.hypot(states[late, n], states[late, n + 1])
+    end = states[-1].copy()
+    end[:2] = 0.0  # the next point starts at the origin: the walk is translation-invariant
+    return float(np.max(np.abs(phi))), float(np.mean(speed)), end
+
+
+def continuation(gait_name, axis, fixed=None, t_settle=300.0, t_measure=300.0, step=0.01,
+                 output_interval=0.1, perturbation=1e-3, seed=0, steps=DEFAULT_STEPS):
+    """The late amplitude and head speed along ``axis``, swept up and then down.
+
+    Parameters
+    ----------
+    axis : (str, list of float)
+        The parameter and its values, in the order of the up pass.
+    t_settle, t_measure : float
+        Time each point runs before and while it is measured.  Each point starts from the
+        final state of the point before it (the first from a perturbed straight walk).
+
+    Returns
+    -------
+    Branch
+        With the boundary (:func:`critical_value`, when the exponent changes sign in the
+        range) and the verdict: ``subcritical`` where the two passes differ (hysteresis),
+        else ``supercritical`` with the exponent of amplitude against the distance from the
+        boundary (1/2 expected) and the onset extrapolated from the branch itself.
+    """
+    name, values = axis
+    name = canonical(name)
+    fixed = _check_fixed(name, fixed)
+    values = [float(v) for v in values]
+    points = [{**fixed, name: v} for v in values]
+    body, _ = study_point(gait_name, points[0])
+    state = initial_state(body, perturbation=perturbation, seed=seed)
+    passes = {}
+    for label, order in (('up', range(len(values))), ('down', reversed(range(len(values))))):
+        amplitude, speed = [None] * len(values), [None] * len(values)
+        for i in order:
+            amplitude[i], speed[i], state = _run_point(gait_name, points[i], state, t_settle,
+                                                       t_measure, step, output_interval)
+        passes[label] = (amplitude, speed)
+    exponents = [e for e, _, _ in leading_floquet(points, gait_name, steps)]
+    branch = Branch(name, values, *passes['up'], *passes['down'], exponents)
+    _judge(branch, gait_name, fixed, steps)
+    return branch
+
+
+def _judge(branch, gait_name, fixed, steps):
+    values = np.array(branch.values)
+    exponents = np.array(branch.exponents)
+    up, down = np.array(branch.amplitude_up), np.array(branch.amplitude_down)
+    if np.all(exponents > 0) or np.all(exponents < 0):
+        branch.verdict = ('no boundary in the range (the straight walk is '
+                          f'{"unstable" if exponents[0] > 0 else "stable"} throughout)')
+        return
+    branch.critical_value = critical_value(gait_name, branch.parameter,
+                                           (values.min(), values.max()), fixed,
+                                           steps).critical_value
+    largest = max(up.max(), down.max())
+    differ = np.abs(up - down) > max(0.05 * largest, 1e-3)
+    if differ.any():
+        branch.verdict = 'subcritical'
+        span = values[differ]
+        branch.hysteresis_width = float(span.max() - span.min() + _spacing(values))
+        return
+    branch.verdict = 'supercritical'
+    unstable = exponents > 0
+    distance = np.abs(values - branch.critical_value)
+    mean = 0.5 * (up + down)
+    near = unstable & (mean > 1e-3 * largest)
+    order = np.argsort(np.where(near, distance, np.inf))[:min(6, int(near.sum()))]
+    if len(order) >= 3:
+        branch.fitted_exponent = float(np.polyfit(np.log(distance[order]), np.log(mean[order]),
+                                                  1)[0])
+        # Amplitude^2 grows linearly from the onset: its zero is where the branch starts.
+        slope, intercept = np.polyfit(values[order[:3]], mean[order[:3]] ** 2, 1)
+        branch.onset_from_branch = float(-intercept / slope)
+
+
+def _spacing(values):
+    return float(np.min(np.diff(np.sort(values)))) if len(values) > 1 else 0.0

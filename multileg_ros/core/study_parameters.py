@@ -1,0 +1,143 @@
+"""The parameters a study may vary: one list for sweeps, critical values, maps, continuation.
+
+A study point is a dict ``{name: value}``; every name left out keeps its default (the
+paper's Table 1 and section 3.2).  The units of the dimensionless model are fixed: the link
+mass, the link length and the time ``sqrt(l/g)``; the yaw inertia of a link is tied to its
+shape.  Those are read-only here.
+"""
+
+import math
+
+import numpy as np
+
+from multileg_ros.core import gaits
+from multileg_ros.core.model import ChainParameters
+
+__all__ = ['GAIT_PARAMETERS', 'BODY_PARAMETERS', 'PARAMETERS', 'ALIASES', 'canonical',
+           'parse_values', 'parse_axis', 'parse_assignment', 'study_point', 'default_value']
+
+GAIT_PARAMETERS = ('phase_lag', 'period', 'amplitude', 'offset')
+BODY_PARAMETERS = ('spring_stiffness', 'damper_coefficient', 'drag_along', 'drag_across',
+                   'n_links')
+PARAMETERS = GAIT_PARAMETERS + BODY_PARAMETERS
+ALIASES = {'k': 'spring_stiffness', 'd': 'damper_coefficient', 'c_x': 'drag_along',
+           'c_y': 'drag_across', 'N': 'n_links', 'lag': 'phase_lag'}
+READ_ONLY = {'mass': 'the unit of mass', 'link_length': 'the unit of length',
+             'yaw_inertia': 'fixed by the shape of a link'}
+
+
+def canonical(name):
+    """The parameter called ``name`` (or its alias).
+
+    Raises
+    ------
+    ValueError
+        For a read-only or unknown name, saying which names there are.
+    """
+    name = ALIASES.get(name.strip(), name.strip())
+    if name in READ_ONLY:
+        raise ValueError(f'{name} is read-only ({READ_ONLY[name]}); choose from '
+                         f'{", ".join(PARAMETERS)}')
+    if name not in PARAMETERS:
+        raise ValueError(f'unknown parameter {name!r}; choose from {", ".join(PARAMETERS)}')
+    return name
+
+
+def _number(name, text):
+    try:
+        value = float(text)
+    except ValueError:
+        raise ValueError(f'{name}: not a number: {text!r}') from None
+    if not math.isfinite(value):
+        raise ValueError(f'{name}: values must be finite, got {text}')
+    if name == 'n_links':
+        if value != int(value) or value < 2:
+            raise ValueError(f'n_links: values must be whole numbers >= 2, got {text}')
+        return int(value)
+    return value
+
+
+def parse_values(name, spec, min_count=1):
+    """``START:STOP:COUNT`` (COUNT >= ``min_count``) or ``V1,V2,...`` as a list of values."""
+    if ':' in spec:
+        parts = spec.split(':')
+        try:
+            count = int(parts[2]) if len(parts) == 3 else None
+        except ValueError:
+            count = None
+        if count is None or count < min_count:
+            raise ValueError(f'{name}: cannot read {spec!r} as START:STOP:COUNT with '
+                             f'COUNT >= {min_count}')
+        start, stop = _number(name, parts[0]), _number(name, parts[1])
+        values = np.linspace(start, stop, count).tolist()
+        return [_number(name, v) for v in values] if name == 'n_links' else values
+    values = [_number(name, v) for v in spec.split(',')]
+    if len(values) < min_count:
+        raise ValueError(f'{name}: give at least {min_count} values, got {len(values)}')
+    return values
+
+
+def _split(text, what):
+    name, sep, spec = text.partition('=')
+    if not sep or not spec or not name.strip():
+        raise ValueError(f'{text!r}: expected {what}')
+    return canonical(name), spec.strip()
+
+
+def parse_axis(text, min_count=1):
+    """``NAME=START:STOP:COUNT`` or ``NAME=V1,V2,...`` -> ``(name, values)``.
+
+    Raises
+    ------
+    ValueError
+        Naming the parameter and what is wrong.
+    """
+    name, spec = _split(text, 'NAME=START:STOP:COUNT or NAME=V1,V2,...')
+    return name, parse_values(name, spec, min_count)
+
+
+def parse_assignment(text):
+    """``NAME=VALUE`` -> ``(name, value)``."""
+    name, spec = _split(text, 'NAME=VALUE')
+    return name, _number(name, spec)
+
+
+def default_value(gait_name, name):
+    """The value of ``name`` at the paper's point for ``gait_name``."""
+    body, gait = study_point(gait_name, {})
+    return getattr(gait, name) if name in GAIT_PARAMETERS else getattr(body, name)
+
+
+def study_point(gait_name, values):
+    """The body and gait of one study point.
+
+    Parameters
+    ----------
+    gait_name : {'constant', 'direct', 'retrograde'}
+        The base gait.  A ``phase_lag`` given in ``values`` is the signed lag itself
+        (retrograde < 0 < direct), except for the constant gait, which has none.
+    values : dict
+        ``{parameter: value}``; others keep their defaults.
+
+    Returns
+    -------
+    (ChainParameters, WaveGait)
+
+    Raises
+    ------
+    ValueError
+        For an unknown gait or a value the body or gait refuses (naming it).
+    """
+    unknown = set(values) - set(PARAMETERS)
+    if unknown:
+        raise ValueError(f'unknown parameter {sorted(unknown)[0]!r}; choose from '
+                         f'{", ".join(PARAMETERS)}')
+    body = ChainParameters(**{name: values[name] for name in BODY_PARAMETERS
+                              if name in values})
+    wave = {name: values[name] for name in GAIT_PARAMETERS if name in values}
+    if gait_name == 'constant' or 'phase_lag' not in wave:
+        return body, gaits.make_gait(gait_name, **wave)
+    lag = wave['phase_lag']
+    return body, gaits.WaveGait(name=f'lag {lag:+.3f}', **{
+        'amplitude': gaits.PAPER_AMPLITUDE, 'offset': gaits.PAPER_OFFSET,
+        'period': gaits.PAPER_PERIOD, **wave})
