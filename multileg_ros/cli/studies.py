@@ -1,4 +1,4 @@
-"""``multileg floquet`` and ``multileg sweep``: beyond the paper."""
+"""Beyond the paper: ``floquet``, ``sweep``, ``critical``, ``stability-map``, ``continuation``."""
 
 import sys
 import time
@@ -9,6 +9,8 @@ from multileg_ros.cli.common import (add_gait_arguments, add_model_arguments, fi
                                      whole_number, write_json)
 from multileg_ros.core import gaits
 
+STUDY_HELP = ('phase_lag (lag), period, amplitude, offset, spring_stiffness (k), '
+              'damper_coefficient (d), drag_along (c_x), drag_across (c_y), n_links (N)')
 
 
 def cmd_floquet(args):
@@ -40,27 +42,17 @@ def cmd_sweep(args):
     try:
         axes = [sweep.parse_axis(text) for text in args.axis]
         spec = sweep.SweepSpec(axes, args.gait, args.t_end, args.step, args.output_interval,
-                               args.perturbation, args.seed)
+                               args.perturbation, args.seed, fixed=parse_settings(args.set))
     except ValueError as error:
         raise UsageError(str(error)) from None
     if len(axes) > 2:
         print('more than two axes: table only, no figure', file=sys.stderr)
-    engine = 'dask' if args.scheduler or args.engine == 'dask' else args.engine
-    if engine == 'dask':
-        try:
-            import dask.distributed  # noqa: F401
-        except ImportError:
-            raise UsageError("the dask engine needs dask.distributed: pip install "
-                             "'multileg_ros[dask]'") from None
+    engine = _engine(args)
     out_dir = prepare_out_dir(args.out)
     started = time.monotonic()
-
-    def progress(done, total):
-        print(f'sweep: {done} / {total} points', file=sys.stderr, flush=True)
-
     try:
         rows = sweep.run_sweep(spec, out_dir, engine, args.workers, args.scheduler,
-                               args.batch_size, progress)
+                               args.batch_size, _progress('sweep'))
     except ValueError as error:
         raise UsageError(str(error)) from None
     print(f'sweep of {len(rows)} points done in {time.monotonic() - started:.1f} s',
@@ -69,6 +61,171 @@ def cmd_sweep(args):
         print(f'wrote {path}', file=sys.stderr)
     print(f'wrote {out_dir / "sweep.csv"}', file=sys.stderr)
     return 0
+
+
+def parse_settings(texts):
+    """``--set NAME=VALUE`` options as ``{name: value}``."""
+    from multileg_ros.core.study_parameters import parse_assignment
+    fixed = {}
+    for text in texts or ():
+        name, value = parse_assignment(text)
+        if name in fixed:
+            raise ValueError(f'{name} is set twice')
+        fixed[name] = value
+    return fixed
+
+
+def _study_inputs(parse):
+    """Run ``parse()``; its ValueError is a usage error (before any output exists)."""
+    try:
+        return parse()
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+
+
+def _bracket(text):
+    if text is None:
+        return None
+    parts = text.split(',')
+    try:
+        low, high = (float(v) for v in parts)
+    except ValueError:
+        raise ValueError(f'--bracket {text!r}: expected LO,HI') from None
+    return low, high
+
+
+def cmd_critical(args):
+    from multileg_ros.core.stability import critical_value
+    started = time.monotonic()
+    result = _study_inputs(lambda: critical_value(args.gait, args.param, _bracket(args.bracket),
+                                                  parse_settings(args.set), args.steps))
+    mode = result.mode
+    print(f'{result.gait} gait: the straight walk turns unstable at {result.parameter} = '
+          f'{result.critical_value:.8g}')
+    print(f'  bracket {result.bracket[0]:.6g} ... {result.bracket[1]:.6g} (leading exponent '
+          f'{result.exponents_at_bracket[0]:+.4g} ... {result.exponents_at_bracket[1]:+.4g})')
+    print(f'  critical multiplier |mu| = {result.multiplier_abs:.9f}, angle '
+          f'{result.multiplier_angle:.5f} rad: {result.type}')
+    wavelength = ('' if mode.wavelength_links is None
+                  else f', wavelength {mode.wavelength_links:.3g} links')
+    print(f'  critical mode: {mode.direction}{wavelength}, {result.frequency:.4g} cycles per '
+          'unit time')
+    print('  joint amplitude ' + ' '.join(f'{a:.2f}' for a in mode.amplitude))
+    print('  joint phase     ' + ' '.join(f'{p:+.2f}' for p in mode.phase))
+    print(f'critical: done in {time.monotonic() - started:.1f} s', file=sys.stderr)
+    if args.json:
+        write_json(args.json, result.as_dict())
+    return 0
+
+
+def cmd_stability_map(args):
+    from multileg_ros.core import plotting, sweep
+    from multileg_ros.core.stability import trace_boundary
+    from multileg_ros.core.study_parameters import default_value, parse_axis
+
+    def parse():
+        x_axis, y_axis = parse_axis(args.x, min_count=2), parse_axis(args.y, min_count=2)
+        if y_axis[0] == 'n_links':
+            raise ValueError('--y n_links: a whole number; the boundary needs a continuous '
+                             'parameter on the y axis')
+        spec = sweep.SweepSpec([x_axis, y_axis], args.gait, exponent_only=True,
+                               floquet_steps=args.steps, fixed=parse_settings(args.set))
+        return x_axis[0], y_axis[0], spec
+    x_name, y_name, spec = _study_inputs(parse)
+    engine = _engine(args)
+    out_dir = prepare_out_dir(args.out)
+    started = time.monotonic()
+    try:
+        rows = sweep.run_sweep(spec, out_dir, engine, args.workers, args.scheduler,
+                               args.batch_size, _progress('map'), table='map.csv')
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+    boundary = trace_boundary(args.gait, x_name, y_name, rows, spec.fixed, args.steps)
+    with open(out_dir / 'boundary.csv', 'w') as stream:
+        stream.write(f'{x_name},{y_name}\n')
+        stream.writelines(f'{x!r},{y!r}\n' for x, y in boundary)
+    paper = tuple(spec.fixed.get(n, default_value(args.gait, n)) for n in (x_name, y_name))
+    plotting.plot_stability_map(rows, boundary, x_name, y_name, paper, out_dir / 'map.png',
+                                f'{args.gait} gait')
+    print(f'stability map of {len(rows)} points and {len(boundary)} boundary points done in '
+          f'{time.monotonic() - started:.1f} s', file=sys.stderr)
+    for name in ('map.csv', 'boundary.csv', 'map.png'):
+        print(f'wrote {out_dir / name}', file=sys.stderr)
+    return 0
+
+
+def cmd_continuation(args):
+    import csv
+    from multileg_ros.core import plotting
+    from multileg_ros.core.stability import continuation
+    from multileg_ros.core.study_parameters import parse_axis
+
+    def parse():
+        axis = parse_axis(args.param, min_count=2)
+        if axis[0] == 'n_links':
+            raise ValueError('--param n_links: a whole number; continuation needs a '
+                             'continuous parameter')
+        return axis, parse_settings(args.set)
+    axis, fixed = _study_inputs(parse)
+    out_dir = prepare_out_dir(args.out)
+    started = time.monotonic()
+    branch = _study_inputs(lambda: continuation(args.gait, axis, fixed, args.t_settle,
+                                                args.t_measure, perturbation=args.perturbation,
+                                                seed=args.seed))
+    with open(out_dir / 'branch.csv', 'w', newline='') as stream:
+        writer = csv.writer(stream)
+        writer.writerow([branch.parameter, 'leading_exponent', 'amplitude_up', 'speed_up',
+                         'amplitude_down', 'speed_down'])
+        writer.writerows(zip(branch.values, branch.exponents, branch.amplitude_up,
+                             branch.speed_up, branch.amplitude_down, branch.speed_down))
+    plotting.plot_branch(branch, out_dir / 'branch.png', f'{args.gait} gait')
+    print(f'{args.gait} gait along {branch.parameter}: {branch.verdict}')
+    if branch.critical_value is not None:
+        print(f'  boundary (Floquet) {branch.parameter} = {branch.critical_value:.8g}')
+    if branch.fitted_exponent is not None:
+        print(f'  amplitude ~ distance^{branch.fitted_exponent:.3f} (1/2 expected); the '
+              f'branch extrapolates to zero at {branch.onset_from_branch:.6g}')
+    if branch.hysteresis_width is not None:
+        print(f'  hysteresis over {branch.hysteresis_width:.4g} in {branch.parameter}')
+    print(f'continuation of {len(branch.values)} points, both ways, done in '
+          f'{time.monotonic() - started:.1f} s', file=sys.stderr)
+    for name in ('branch.csv', 'branch.png'):
+        print(f'wrote {out_dir / name}', file=sys.stderr)
+    return 0
+
+
+def _engine(args):
+    """The engine asked for (a scheduler address implies Dask), checked to be there."""
+    engine = 'dask' if args.scheduler or args.engine == 'dask' else args.engine
+    if engine == 'dask':
+        try:
+            import dask.distributed  # noqa: F401
+        except ImportError:
+            raise UsageError("the dask engine needs dask.distributed: pip install "
+                             "'multileg_ros[dask]'") from None
+    return engine
+
+
+def _progress(label):
+    def progress(done, total):
+        print(f'{label}: {done} / {total} points', file=sys.stderr, flush=True)
+    return progress
+
+
+def add_set_argument(parser):
+    parser.add_argument('--set', action='append', metavar='NAME=VALUE',
+                        help='fix another study parameter (default: the paper\'s value)')
+
+
+def add_engine_arguments(parser):
+    parser.add_argument('--engine', choices=('local', 'dask'), default='local',
+                        help='local: batches in this process, each over all cores; dask: '
+                             'batches as tasks of a Dask cluster')
+    parser.add_argument('--scheduler', help='address of a Dask scheduler (implies dask)')
+    parser.add_argument('--workers', type=whole_number(1), default=None,
+                        help='worker processes of a local Dask cluster (default 1)')
+    parser.add_argument('--batch-size', type=whole_number(1), default=50,
+                        help='points integrated together in one task')
 
 
 def register(commands):
@@ -86,9 +243,8 @@ def register(commands):
     sweep = commands.add_parser('sweep', help='parameter study over a grid')
     sweep.add_argument('--axis', action='append', required=True,
                        help='NAME=START:STOP:COUNT or NAME=V1,V2,... with NAME one of '
-                            'phase_lag, period, amplitude, spring_stiffness (k), '
-                            'damper_coefficient (d), drag_across (c_y), n_links (N); '
-                            'give it once or twice')
+                            + STUDY_HELP + '; give it once or twice')
+    add_set_argument(sweep)
     sweep.add_argument('--out', required=True, help='output directory (resumable)')
     sweep.add_argument('--gait', choices=gaits.GAIT_NAMES, default='direct',
                        help='base gait (a phase_lag axis sets the lag and its sign)')
@@ -97,13 +253,44 @@ def register(commands):
     sweep.add_argument('--output-interval', type=positive_float, default=0.1)
     sweep.add_argument('--perturbation', type=non_negative_float, default=1e-6)
     sweep.add_argument('--seed', type=SEED, default=0)
-    sweep.add_argument('--engine', choices=('local', 'dask'), default='local',
-                       help='local: batches in this process, each over all cores; dask: '
-                            'batches as tasks of a Dask cluster')
-    sweep.add_argument('--scheduler', help='address of a Dask scheduler (implies dask)')
-    sweep.add_argument('--workers', type=whole_number(1), default=None,
-                       help='worker processes of a local Dask cluster (default 1)')
-    sweep.add_argument('--batch-size', type=whole_number(1), default=50,
-                       help='points integrated together in one task')
+    add_engine_arguments(sweep)
     sweep.add_argument('--format', choices=('png', 'svg', 'pdf'), default='png')
     sweep.set_defaults(handler=cmd_sweep)
+
+    critical = commands.add_parser('critical', help='where the straight walk turns unstable')
+    critical.add_argument('--gait', choices=gaits.GAIT_NAMES, required=True)
+    critical.add_argument('--param', required=True, help='the parameter: ' + STUDY_HELP)
+    critical.add_argument('--bracket', metavar='LO,HI',
+                          help='where to look (default: expand from the paper\'s value)')
+    add_set_argument(critical)
+    critical.add_argument('--steps', type=whole_number(4), default=600,
+                          help='RK4 steps per forcing period')
+    critical.add_argument('--json', help='write the result to this file')
+    critical.set_defaults(handler=cmd_critical)
+
+    stability_map = commands.add_parser('stability-map',
+                                        help='leading exponent on a grid and the neutral curve')
+    stability_map.add_argument('--gait', choices=gaits.GAIT_NAMES, required=True)
+    stability_map.add_argument('--x', required=True, metavar='NAME=START:STOP:COUNT')
+    stability_map.add_argument('--y', required=True, metavar='NAME=START:STOP:COUNT')
+    stability_map.add_argument('--out', required=True, help='output directory (resumable)')
+    add_set_argument(stability_map)
+    stability_map.add_argument('--steps', type=whole_number(4), default=300,
+                               help='RK4 steps per forcing period')
+    add_engine_arguments(stability_map)
+    stability_map.set_defaults(handler=cmd_stability_map)
+
+    branch = commands.add_parser('continuation',
+                                 help='the saturated undulation across the boundary')
+    branch.add_argument('--gait', choices=gaits.GAIT_NAMES, required=True)
+    branch.add_argument('--param', required=True, metavar='NAME=START:STOP:COUNT')
+    branch.add_argument('--out', required=True, help='output directory')
+    add_set_argument(branch)
+    branch.add_argument('--t-settle', type=positive_float, default=300.0,
+                        help='time each point runs before it is measured')
+    branch.add_argument('--t-measure', type=positive_float, default=300.0,
+                        help='time over which amplitude and speed are measured')
+    branch.add_argument('--perturbation', type=non_negative_float, default=1e-3,
+                        help='joint-angle perturbation of the first start [rad]')
+    branch.add_argument('--seed', type=SEED, default=0)
+    branch.set_defaults(handler=cmd_continuation)

@@ -10,7 +10,8 @@ import numpy as np
 
 from multileg_ros.core.analysis import reported_joints
 
-__all__ = ['RunSeries', 'save_figures', 'plot_joint_angles', 'PANEL_LETTERS']
+__all__ = ['RunSeries', 'save_figures', 'plot_joint_angles', 'plot_stability_map',
+           'plot_branch', 'PANEL_LETTERS']
 
 PANEL_LETTERS = 'ABCDEFGHIJKLMNOPQRSTUVWXYZ'
 
@@ -88,3 +89,58 @@ def save_figures(runs, out_dir, image_format='png'):
         fig.savefig(path, dpi=120)
         plt.close(fig)
     return paths
+
+
+def plot_stability_map(rows, boundary, x_name, y_name, paper_point, path, title=''):
+    """The leading exponent on the grid, the stable region shaded, the neutral curve drawn and
+    the paper's point marked; written to ``path``."""
+    plt = _pyplot()
+    xs = sorted({row[x_name] for row in rows})
+    ys = sorted({row[y_name] for row in rows})
+    grid = np.full((len(ys), len(xs)), np.nan)
+    for row in rows:
+        grid[ys.index(row[y_name]), xs.index(row[x_name])] = row['leading_exponent']
+    fig, ax = plt.subplots(figsize=(7.5, 5.5))
+    fig.subplots_adjust(left=0.12, right=0.95, bottom=0.11, top=0.92)
+    limit = np.nanmax(np.abs(grid))
+    image = ax.pcolormesh(xs, ys, grid, shading='nearest', cmap='RdBu_r', vmin=-limit,
+                          vmax=limit)
+    fig.colorbar(image, ax=ax, label='leading Floquet exponent')
+    ax.contourf(xs, ys, (grid < 0).astype(float), levels=[0.5, 1.5], colors='none',
+                hatches=['//'])
+    if boundary:
+        bx, by = np.array(boundary).T
+        ax.plot(bx, by, 'k.-', lw=1.2, ms=4, label='neutral curve')
+    ax.plot(*paper_point, 'k*', ms=12, mfc='gold', label="paper's point")
+    ax.set_xlabel(x_name)
+    ax.set_ylabel(y_name)
+    ax.set_title(title + ' (hatched: stable straight walk)', fontsize='medium')
+    ax.legend(loc='best', fontsize='small')
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_branch(branch, path, title=''):
+    """Late amplitude and head speed of both passes against the parameter, the boundary
+    marked; written to ``path``."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 1, figsize=(7.5, 6), sharex=True)
+    fig.subplots_adjust(left=0.12, right=0.96, bottom=0.09, top=0.93, hspace=0.12)
+    for ax, up, down, label in ((axes[0], branch.amplitude_up, branch.amplitude_down,
+                                 'late amplitude max |phi| [rad]'),
+                                (axes[1], branch.speed_up, branch.speed_down,
+                                 'late head speed')):
+        ax.plot(branch.values, up, 'o-', ms=4, label='up')
+        ax.plot(branch.values, down, 'x--', ms=5, label='down')
+        if branch.critical_value is not None:
+            ax.axvline(branch.critical_value, color='k', lw=0.8, ls=':',
+                       label=f'boundary {branch.critical_value:.5g}')
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize='small')
+    axes[0].set_title(f'{title}: {branch.verdict}', fontsize='medium')
+    axes[1].set_xlabel(branch.parameter)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

@@ -352,6 +352,14 @@ class Branch:
     onset_from_branch: float = None
 
 
+def _kicked(state, body, size, rng):
+    """``state`` with seeded normal noise of ``size`` [rad] on the joint angles: a straight
+    body stays exactly straight, so an unstable straight walk needs a seed to leave."""
+    kicked = state.copy()
+    kicked[3:body.n_links + 2] -= np.cumsum(size * rng.standard_normal(body.n_links - 1))
+    return kicked
+
+
 def _run_point(gait_name, values, state, t_settle, t_measure, step, output_interval):
     body, gait = study_point(gait_name, values)
     time = sample_times(t_settle + t_measure, output_interval)
@@ -367,7 +375,8 @@ def _run_point(gait_name, values, state, t_settle, t_measure, step, output_inter
 
 
 def continuation(gait_name, axis, fixed=None, t_settle=300.0, t_measure=300.0, step=0.01,
-                 output_interval=0.1, perturbation=1e-3, seed=0, steps=DEFAULT_STEPS):
+                 output_interval=0.1, perturbation=1e-3, seed=0, steps=DEFAULT_STEPS,
+                 kick=1e-6):
     """The late amplitude and head speed along ``axis``, swept up and then down.
 
     Parameters
@@ -376,7 +385,8 @@ def continuation(gait_name, axis, fixed=None, t_settle=300.0, t_measure=300.0, s
         The parameter and its values, in the order of the up pass.
     t_settle, t_measure : float
         Time each point runs before and while it is measured.  Each point starts from the
-        final state of the point before it (the first from a perturbed straight walk).
+        final state of the point before it (the first from a perturbed straight walk),
+        kicked by seeded noise of ``kick`` [rad] on the joint angles.
 
     Returns
     -------
@@ -393,12 +403,15 @@ def continuation(gait_name, axis, fixed=None, t_settle=300.0, t_measure=300.0, s
     points = [{**fixed, name: v} for v in values]
     body, _ = study_point(gait_name, points[0])
     state = initial_state(body, perturbation=perturbation, seed=seed)
+    rng = np.random.default_rng(seed)
     passes = {}
     for label, order in (('up', range(len(values))), ('down', reversed(range(len(values))))):
         amplitude, speed = [None] * len(values), [None] * len(values)
         for i in order:
-            amplitude[i], speed[i], state = _run_point(gait_name, points[i], state, t_settle,
-                                                       t_measure, step, output_interval)
+            amplitude[i], speed[i], state = _run_point(gait_name, points[i],
+                                                       _kicked(state, body, kick, rng),
+                                                       t_settle, t_measure, step,
+                                                       output_interval)
         passes[label] = (amplitude, speed)
     exponents = [e for e, _, _ in leading_floquet(points, gait_name, steps)]
     branch = Branch(name, values, *passes['up'], *passes['down'], exponents)

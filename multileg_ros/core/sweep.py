@@ -178,7 +178,7 @@ def finished_points(out_dir):
 
 
 def run_sweep(spec, out_dir, engine='local', workers=None, scheduler=None, max_batch=50,
-              progress=None):
+              progress=None, table='sweep.csv'):
     """Run (or finish) a sweep into ``out_dir``; returns all rows sorted by point index.
 
     Parameters
@@ -217,7 +217,7 @@ def run_sweep(spec, out_dir, engine='local', workers=None, scheduler=None, max_b
         else:
             _run_on_dask(spec_dict, batches, scheduler, workers, collect)
     rows = [done[i] for i in sorted(done)]
-    write_table(out_dir / 'sweep.csv', rows, [name for name, _ in spec.axes], spec.columns)
+    write_table(out_dir / table, rows, [name for name, _ in spec.axes], spec.columns)
     return rows
 
 
