@@ -212,6 +212,14 @@ def _progress(label):
     return progress
 
 
+def study_command(commands, name, help_text):
+    """A sub-command of the stability studies: a gait to study, other parameters set."""
+    parser = commands.add_parser(name, help=help_text)
+    parser.add_argument('--gait', choices=gaits.GAIT_NAMES, required=True)
+    add_set_argument(parser)
+    return parser
+
+
 def add_set_argument(parser):
     parser.add_argument('--set', action='append', metavar='NAME=VALUE',
                         help='fix another study parameter (default: the paper\'s value)')
@@ -257,35 +265,29 @@ def register(commands):
     sweep.add_argument('--format', choices=('png', 'svg', 'pdf'), default='png')
     sweep.set_defaults(handler=cmd_sweep)
 
-    critical = commands.add_parser('critical', help='where the straight walk turns unstable')
-    critical.add_argument('--gait', choices=gaits.GAIT_NAMES, required=True)
+    critical = study_command(commands, 'critical', 'where the straight walk turns unstable')
     critical.add_argument('--param', required=True, help='the parameter: ' + STUDY_HELP)
     critical.add_argument('--bracket', metavar='LO,HI',
                           help='where to look (default: expand from the paper\'s value)')
-    add_set_argument(critical)
     critical.add_argument('--steps', type=whole_number(4), default=600,
                           help='RK4 steps per forcing period')
     critical.add_argument('--json', help='write the result to this file')
     critical.set_defaults(handler=cmd_critical)
 
-    stability_map = commands.add_parser('stability-map',
-                                        help='leading exponent on a grid and the neutral curve')
-    stability_map.add_argument('--gait', choices=gaits.GAIT_NAMES, required=True)
+    stability_map = study_command(commands, 'stability-map',
+                                  'leading exponent on a grid and the neutral curve')
     stability_map.add_argument('--x', required=True, metavar='NAME=START:STOP:COUNT')
     stability_map.add_argument('--y', required=True, metavar='NAME=START:STOP:COUNT')
     stability_map.add_argument('--out', required=True, help='output directory (resumable)')
-    add_set_argument(stability_map)
     stability_map.add_argument('--steps', type=whole_number(4), default=300,
                                help='RK4 steps per forcing period')
     add_engine_arguments(stability_map)
     stability_map.set_defaults(handler=cmd_stability_map)
 
-    branch = commands.add_parser('continuation',
-                                 help='the saturated undulation across the boundary')
-    branch.add_argument('--gait', choices=gaits.GAIT_NAMES, required=True)
+    branch = study_command(commands, 'continuation',
+                           'the saturated undulation across the boundary')
     branch.add_argument('--param', required=True, metavar='NAME=START:STOP:COUNT')
     branch.add_argument('--out', required=True, help='output directory')
-    add_set_argument(branch)
     branch.add_argument('--t-settle', type=positive_float, default=300.0,
                         help='time each point runs before it is measured')
     branch.add_argument('--t-measure', type=positive_float, default=300.0,

@@ -29,6 +29,7 @@ __all__ = ['CriticalMode', 'CriticalResult', 'leading_floquet', 'critical_value'
 
 DEFAULT_STEPS = 600
 ROOT_RTOL = 1e-9
+SETTLED_TOLERANCE = 0.02
 ANGLE_TOLERANCE = 1e-3
 EXPANSION_FACTOR = 2.0
 EXPANSION_STEPS = 8
@@ -345,6 +346,8 @@ class Branch:
     amplitude_down: list
     speed_down: list
     exponents: list
+    settled_up: list = None
+    settled_down: list = None
     critical_value: float = None
     verdict: str = ''
     fitted_exponent: float = None
@@ -366,12 +369,15 @@ def _run_point(gait_name, values, state, t_settle, t_measure, step, output_inter
     states = integrate_waves(body, [gait], state[None], time, 'rk4', step=step)[:, 0]
     late = time >= t_settle - 1e-9
     theta = states[late, 2:body.n_links + 2]
-    phi = theta[:, :-1] - theta[:, 1:]
+    envelope = np.max(np.abs(theta[:, :-1] - theta[:, 1:]), axis=1)
     n = body.n_coordinates
     speed = np.hypot(states[late, n], states[late, n + 1])
     end = states[-1].copy()
     end[:2] = 0.0  # the next point starts at the origin: the walk is translation-invariant
-    return float(np.max(np.abs(phi))), float(np.mean(speed)), end
+    # Settled: the same amplitude in both halves of the window (or a straight walk).
+    first, second = (float(np.max(half)) for half in np.array_split(envelope, 2))
+    settled = abs(second - first) <= SETTLED_TOLERANCE * max(first, second) or second < 1e-6
+    return float(np.max(envelope)), float(np.mean(speed)), end, settled
 
 
 def continuation(gait_name, axis, fixed=None, t_settle=300.0, t_measure=300.0, step=0.01,
@@ -406,15 +412,15 @@ def continuation(gait_name, axis, fixed=None, t_settle=300.0, t_measure=300.0, s
     rng = np.random.default_rng(seed)
     passes = {}
     for label, order in (('up', range(len(values))), ('down', reversed(range(len(values))))):
-        amplitude, speed = [None] * len(values), [None] * len(values)
+        amplitude, speed, settled = ([None] * len(values) for _ in range(3))
         for i in order:
-            amplitude[i], speed[i], state = _run_point(gait_name, points[i],
-                                                       _kicked(state, body, kick, rng),
-                                                       t_settle, t_measure, step,
-                                                       output_interval)
-        passes[label] = (amplitude, speed)
+            amplitude[i], speed[i], state, settled[i] = _run_point(
+                gait_name, points[i], _kicked(state, body, kick, rng), t_settle, t_measure,
+                step, output_interval)
+        passes[label] = (amplitude, speed, settled)
     exponents = [e for e, _, _ in leading_floquet(points, gait_name, steps)]
-    branch = Branch(name, values, *passes['up'], *passes['down'], exponents)
+    branch = Branch(name, values, *passes['up'][:2], *passes['down'][:2], exponents,
+                    passes['up'][2], passes['down'][2])
     _judge(branch, gait_name, fixed, steps)
     return branch
 
@@ -431,17 +437,21 @@ def _judge(branch, gait_name, fixed, steps):
                                            (values.min(), values.max()), fixed,
                                            steps).critical_value
     largest = max(up.max(), down.max())
-    differ = np.abs(up - down) > max(0.05 * largest, 1e-3)
+    settled = np.array(branch.settled_up) & np.array(branch.settled_down)
+    # Hysteresis: two settled states at one value, not a pass still on its way.
+    differ = settled & (np.abs(up - down) > max(0.05 * largest, 1e-3))
+    unsettled = f'; not settled at {np.count_nonzero(~settled)} point(s) near the boundary ' \
+        '(critical slowing down: give a longer --t-settle)' if not settled.all() else ''
     if differ.any():
-        branch.verdict = 'subcritical'
+        branch.verdict = 'subcritical' + unsettled
         span = values[differ]
         branch.hysteresis_width = float(span.max() - span.min() + _spacing(values))
         return
-    branch.verdict = 'supercritical'
+    branch.verdict = 'supercritical' + unsettled
     unstable = exponents > 0
     distance = np.abs(values - branch.critical_value)
     mean = 0.5 * (up + down)
-    near = unstable & (mean > 1e-3 * largest)
+    near = unstable & settled & (mean > 1e-3 * largest)
     order = np.argsort(np.where(near, distance, np.inf))[:min(6, int(near.sum()))]
     if len(order) >= 3:
         branch.fitted_exponent = float(np.polyfit(np.log(distance[order]), np.log(mean[order]),

@@ -1,0 +1,177 @@
+"""Critical values, stability maps and continuation against independent routes."""
+
+import json
+import subprocess
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from multileg_ros.core import floquet, stability, sweep
+from multileg_ros.core.simulation import simulate
+from multileg_ros.core.stability import critical_value, leading_floquet
+from multileg_ros.core.study_parameters import parse_axis, study_point
+from ros_helpers import BIN
+
+
+def steady_walk_exponent(values):
+    """Largest real part of the linearised steady walk's eigenvalues (numpy reference
+    dynamics, symmetries removed): the constant force's exponent by another route."""
+    body, gait = study_point('constant', values)
+    jacobian, state = floquet.steady_walk_jacobian(body, gait.forces(0.0, body.n_links))
+    _, eigenvalues = floquet.split_symmetries(jacobian, state, body)
+    return float(np.max(eigenvalues.real))
+
+
+@pytest.mark.parametrize('name, fixed', [('spring_stiffness', {}),
+                                         ('drag_across', {}),
+                                         ('spring_stiffness', {'offset': 2.5})])
+def test_constant_force_critical_value_equals_the_linearised_steady_walk(name, fixed):
+    result = critical_value('constant', name, fixed=fixed)
+    low, high = result.bracket
+    independent = brentq(lambda v: steady_walk_exponent({**fixed, name: v}), low, high,
+                         xtol=1e-14, rtol=1e-12)
+    assert result.critical_value == pytest.approx(independent, rel=1e-6)
+    assert result.type.startswith('Hopf')
+
+
+@pytest.mark.parametrize('gait_name', ['constant', 'direct', 'retrograde'])
+def test_at_the_critical_value_the_multiplier_is_on_the_unit_circle(gait_name):
+    result = critical_value(gait_name, 'k')
+    assert abs(result.multiplier_abs - 1.0) < 1e-6
+    below, above = (leading_floquet([{'spring_stiffness': result.critical_value * f}],
+                                    gait_name)[0][0] for f in (1 - 1e-4, 1 + 1e-4))
+    assert below > 0.0 > above
+    assert result.mode.direction in ('head-to-tail', 'tail-to-head')
+    assert len(result.mode.amplitude) == 9 and max(result.mode.amplitude) == 1.0
+
+
+def test_observed_mode_of_the_constant_force_is_the_jacobians_eigenvector():
+    result = critical_value('constant', 'k')
+    body, gait = study_point('constant', {'spring_stiffness': result.critical_value})
+    jacobian, state = floquet.steady_walk_jacobian(body, gait.forces(0.0, 10))
+    eigenvalue, vector = stability._leading_eigen(jacobian, state, body, np.real)
+    theta = vector[2:12]
+    expected = stability.joint_mode(theta[:-1] - theta[1:], standing=False)
+    assert result.mode.direction == expected.direction
+    assert result.mode.wavelength_links == pytest.approx(expected.wavelength_links, rel=0.02)
+    np.testing.assert_allclose(result.mode.amplitude, expected.amplitude, atol=0.02)
+    assert result.frequency == pytest.approx(eigenvalue.imag / (2 * np.pi), rel=0.05)
+
+
+def test_the_paper_gaits_need_stiffer_bodies_in_the_order_of_their_oscillation():
+    """Direct > constant > retrograde, as the paper's oscillation order says."""
+    values = {g: critical_value(g, 'k').critical_value
+              for g in ('constant', 'direct', 'retrograde')}
+    assert values['direct'] > values['constant'] > values['retrograde'] > 1.0
+
+
+@pytest.fixture(scope='module')
+def constant_branch():
+    return stability.continuation('constant', parse_axis('k=0.8:1.3:11'))
+
+
+def test_continuation_agrees_with_plain_long_runs(constant_branch):
+    for index in (0, 3, 5):
+        k = constant_branch.values[index]
+        body, gait = study_point('constant', {'spring_stiffness': k})
+        run = simulate(body, gait, 1500.0, method='rk4', perturbation=1e-3, output_interval=0.1)
+        late = run.time >= 1200.0
+        plain = float(np.max(np.abs(run.joint_angles[late])))
+        assert constant_branch.amplitude_up[index] == pytest.approx(plain, rel=0.01), k
+        assert constant_branch.amplitude_down[index] == pytest.approx(plain, rel=0.01), k
+
+
+def test_branch_starts_where_the_critical_value_says(constant_branch):
+    assert constant_branch.verdict.startswith('supercritical')
+    critical = critical_value('constant', 'k').critical_value
+    assert constant_branch.critical_value == pytest.approx(critical, rel=1e-6)
+    assert constant_branch.onset_from_branch == pytest.approx(critical, rel=0.01)
+    assert 0.4 < constant_branch.fitted_exponent < 0.65
+    stable = np.array(constant_branch.values) > critical * 1.05
+    assert np.all(np.array(constant_branch.amplitude_up)[stable] < 1e-3)
+
+
+def test_boundary_points_are_roots_and_match_critical_values(tmp_path):
+    spec = sweep.SweepSpec([parse_axis('period=4,8'), parse_axis('k=0.8:2:4')], 'direct',
+                           exponent_only=True, floquet_steps=600)
+    rows = sweep.run_sweep(spec, tmp_path, table='map.csv')
+    boundary = stability.trace_boundary('direct', 'period', 'spring_stiffness', rows,
+                                        steps=600)
+    assert [x for x, _ in boundary] == [4.0, 8.0]
+    for x, y in boundary:
+        exponent = leading_floquet([{'period': x, 'spring_stiffness': y}], 'direct')[0][0]
+        assert abs(exponent) < 1e-6
+        single = critical_value('direct', 'k', fixed={'period': x}).critical_value
+        assert y == pytest.approx(single, rel=1e-5)
+
+
+def test_study_parameters_include_offset_and_drag_along():
+    for text, name in (('offset=1,2', 'offset'), ('c_x=0.4,0.6', 'drag_along')):
+        assert parse_axis(text)[0] == name
+    rows = sweep.run_batch(sweep.SweepSpec([parse_axis('offset=0.8,1.6'),
+                                            parse_axis('c_x=0.4,0.6')], 'direct',
+                                           exponent_only=True).as_dict(),
+                           [(0, {'offset': 1.6, 'drag_along': 0.4})])
+    body, gait = study_point('direct', {'offset': 1.6, 'drag_along': 0.4})
+    expected = floquet.floquet_analysis(body, gait, 200, check_convergence=False)
+    assert rows[0]['leading_exponent'] == pytest.approx(expected.leading_exponent, abs=1e-9)
+
+
+def multileg(*args, timeout=300):
+    return subprocess.run([str(BIN / 'multileg'), *map(str, args)], capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def test_critical_command_writes_its_json(tmp_path):
+    result = multileg('critical', '--gait', 'retrograde', '--param', 'k', '--json',
+                      tmp_path / 'critical.json')
+    assert result.returncode == 0, result.stderr
+    data = json.loads((tmp_path / 'critical.json').read_text())
+    assert {'critical_value', 'type', 'multiplier_angle', 'mode'} <= set(data)
+    assert data['critical_value'] == pytest.approx(critical_value('retrograde', 'k')
+                                                   .critical_value, rel=1e-9)
+    assert 'Neimark-Sacker' in data['type'] and 'wavelength' in result.stdout
+
+
+def test_map_and_branch_commands_write_their_files(tmp_path):
+    result = multileg('stability-map', '--gait', 'direct', '--x', 'period=4:8:3', '--y',
+                      'k=0.8:2:3', '--out', tmp_path / 'map')
+    assert result.returncode == 0, result.stderr
+    for name in ('map.csv', 'boundary.csv', 'map.png'):
+        assert (tmp_path / 'map' / name).stat().st_size > 40
+    assert len((tmp_path / 'map' / 'boundary.csv').read_text().splitlines()) == 4
+    again = multileg('stability-map', '--gait', 'direct', '--x', 'period=4:8:3', '--y',
+                     'k=0.8:2:3', '--out', tmp_path / 'map')
+    assert again.returncode == 0 and 'map: 9 / 9 points' in again.stderr.splitlines()[0]
+    result = multileg('continuation', '--gait', 'constant', '--param', 'k=1.0:1.3:4',
+                      '--t-settle', '120', '--t-measure', '60', '--out', tmp_path / 'branch')
+    assert result.returncode == 0, result.stderr
+    assert len((tmp_path / 'branch' / 'branch.csv').read_text().splitlines()) == 5
+    assert (tmp_path / 'branch' / 'branch.png').stat().st_size > 1000
+
+
+@pytest.mark.parametrize('args, message', [
+    (['critical', '--gait', 'direct', '--param', 'speed'], "unknown parameter 'speed'"),
+    (['critical', '--gait', 'direct', '--param', 'k', '--set', 'mass=2'], 'mass is read-only'),
+    (['critical', '--gait', 'direct', '--param', 'k', '--set', 'legs=2'],
+     "unknown parameter 'legs'"),
+    (['critical', '--gait', 'direct', '--param', 'k', '--set', 'd=nan'], 'must be finite'),
+    (['critical', '--gait', 'direct', '--param', 'k', '--bracket', '2,3'],
+     'no crossing of the leading exponent for spring_stiffness in [2, 3]'),
+    (['critical', '--gait', 'direct', '--param', 'k', '--bracket', 'a,b'], 'expected LO,HI'),
+    (['stability-map', '--gait', 'direct', '--x', 'period=4:8:1', '--y', 'k=1,2', '--out',
+      '{out}'], 'COUNT >= 2'),
+    (['stability-map', '--gait', 'direct', '--x', 'period=4,8', '--y', 'N=5,10', '--out',
+      '{out}'], 'needs a continuous parameter'),
+    (['continuation', '--gait', 'direct', '--param', 'k=1', '--out', '{out}'],
+     'give at least 2 values'),
+    (['continuation', '--gait', 'direct', '--param', 'yaw_inertia=0.1:0.2:3', '--out',
+      '{out}'], 'yaw_inertia is read-only'),
+])
+def test_bad_study_input_gives_one_line_and_no_output(tmp_path, args, message):
+    result = multileg(*[a.format(out=tmp_path / 'out') for a in args])
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], result.stderr
+    assert not (tmp_path / 'out').exists()
