@@ -8,9 +8,9 @@ import threading
 import time
 
 from multileg_ros.cli import processes
-from multileg_ros.cli.common import (DOMAIN_ID, non_negative_float, positive_float, prepare_out_dir,
-                                     print_metrics_table, report_claims, UsageError,
-                                     SEED, whole_number, write_json)
+from multileg_ros.cli.common import (DOMAIN_ID, non_negative_float, positive_float,
+                                     prepare_out_dir, print_metrics_table, report_claims, SEED,
+                                     UsageError, whole_number, write_json)
 from multileg_ros.cli.ros import sim_and_gait
 from multileg_ros.core import analysis, gaits
 

@@ -1,7 +1,7 @@
 """A stepping simulator of one body, as a node drives it: hold a command, advance, read out.
 
-Pure core (the steps run in the compiled kernel); the node converts messages and calls this.  Time is kept as an integer step
-count so that stamps are exact multiples of the step.
+Pure core (the steps run in the compiled kernel); the node converts messages and calls this.
+Time is kept as an integer step count so that stamps are exact multiples of the step.
 """
 
 import math

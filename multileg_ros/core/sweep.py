@@ -2,13 +2,14 @@
 
 Points that share a body (all body parameters equal) are integrated together as one batch
 (:func:`multileg_ros.core.simulation.simulate_batch`, its bodies in parallel over the cores),
-and their Floquet exponents come from one batched monodromy computation.  Batches are
-independent tasks: run here one after the other, or on a Dask cluster.  Every finished point is appended to ``points.jsonl`` in
-the output directory, so an interrupted sweep started again skips what is done.
+and their Floquet exponents come from one batched monodromy computation. Batches are
+independent tasks: run here one after the other, or on a Dask cluster. Every finished point is
+appended to ``points.jsonl`` in the output directory, so an interrupted sweep started again
+skips what is done.
 
-Cost of transport (dimensionless): mean power delivered by the leg forces divided by the
-total weight-equivalent force ``N m g`` (``g* = 1``) times the mean head speed, both over
-the last quarter of the run.
+Cost of transport (dimensionless): mean power delivered by the leg forces divided by the total
+weight-equivalent force ``N m g`` (``g* = 1``) times the mean head speed, both over the last
+quarter of the run.
 """
 
 from dataclasses import dataclass
