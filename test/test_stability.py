@@ -50,7 +50,7 @@ def test_observed_mode_of_the_constant_force_is_the_jacobians_eigenvector():
     result = critical_value('constant', 'k')
     body, gait = study_point('constant', {'spring_stiffness': result.critical_value})
     jacobian, state = floquet.steady_walk_jacobian(body, gait.forces(0.0, 10))
-    eigenvalue, vector = stability._leading_eigen(jacobian, state, body, np.real)
+    eigenvalue, vector = floquet.leading_mode(jacobian, state, body, np.real)
     theta = vector[2:12]
     expected = stability.joint_mode(theta[:-1] - theta[1:], standing=False)
     assert result.mode.direction == expected.direction

@@ -120,14 +120,12 @@ def cmd_critical(args):
 
 def cmd_stability_map(args):
     from multileg_ros.core import plotting, sweep
-    from multileg_ros.core.stability import trace_boundary
+    from multileg_ros.core.stability import require_continuous, trace_boundary
     from multileg_ros.core.study_parameters import default_value, parse_axis
 
     def parse():
         x_axis, y_axis = parse_axis(args.x, min_count=2), parse_axis(args.y, min_count=2)
-        if y_axis[0] == 'n_links':
-            raise ValueError('--y n_links: a whole number; the boundary needs a continuous '
-                             'parameter on the y axis')
+        require_continuous(y_axis[0])
         spec = sweep.SweepSpec([x_axis, y_axis], args.gait, exponent_only=True,
                                floquet_steps=args.steps, fixed=parse_settings(args.set))
         return x_axis[0], y_axis[0], spec
@@ -141,9 +139,7 @@ def cmd_stability_map(args):
     except ValueError as error:
         raise UsageError(str(error)) from None
     boundary = trace_boundary(args.gait, x_name, y_name, rows, spec.fixed, args.steps)
-    with open(out_dir / 'boundary.csv', 'w') as stream:
-        stream.write(f'{x_name},{y_name}\n')
-        stream.writelines(f'{x!r},{y!r}\n' for x, y in boundary)
+    write_csv(out_dir / 'boundary.csv', [x_name, y_name], boundary)
     paper = tuple(spec.fixed.get(n, default_value(args.gait, n)) for n in (x_name, y_name))
     plotting.plot_stability_map(rows, boundary, x_name, y_name, paper, out_dir / 'map.png',
                                 f'{args.gait} gait')
@@ -155,16 +151,13 @@ def cmd_stability_map(args):
 
 
 def cmd_continuation(args):
-    import csv
     from multileg_ros.core import plotting
-    from multileg_ros.core.stability import continuation
+    from multileg_ros.core.stability import continuation, require_continuous
     from multileg_ros.core.study_parameters import parse_axis
 
     def parse():
         axis = parse_axis(args.param, min_count=2)
-        if axis[0] == 'n_links':
-            raise ValueError('--param n_links: a whole number; continuation needs a '
-                             'continuous parameter')
+        require_continuous(axis[0])
         return axis, parse_settings(args.set)
     axis, fixed = _study_inputs(parse)
     out_dir = prepare_out_dir(args.out)
@@ -172,12 +165,11 @@ def cmd_continuation(args):
     branch = _study_inputs(lambda: continuation(args.gait, axis, fixed, args.t_settle,
                                                 args.t_measure, perturbation=args.perturbation,
                                                 seed=args.seed))
-    with open(out_dir / 'branch.csv', 'w', newline='') as stream:
-        writer = csv.writer(stream)
-        writer.writerow([branch.parameter, 'leading_exponent', 'amplitude_up', 'speed_up',
-                         'amplitude_down', 'speed_down'])
-        writer.writerows(zip(branch.values, branch.exponents, branch.amplitude_up,
-                             branch.speed_up, branch.amplitude_down, branch.speed_down))
+    write_csv(out_dir / 'branch.csv',
+              [branch.parameter, 'leading_exponent', 'amplitude_up', 'speed_up',
+               'amplitude_down', 'speed_down'],
+              zip(branch.values, branch.exponents, branch.amplitude_up, branch.speed_up,
+                  branch.amplitude_down, branch.speed_down))
     plotting.plot_branch(branch, out_dir / 'branch.png', f'{args.gait} gait')
     print(f'{args.gait} gait along {branch.parameter}: {branch.verdict}')
     if branch.critical_value is not None:
@@ -192,6 +184,15 @@ def cmd_continuation(args):
     for name in ('branch.csv', 'branch.png'):
         print(f'wrote {out_dir / name}', file=sys.stderr)
     return 0
+
+
+def write_csv(path, header, rows):
+    """A CSV file: the header, then one line per row."""
+    import csv
+    with open(path, 'w', newline='') as stream:
+        writer = csv.writer(stream)
+        writer.writerow(header)
+        writer.writerows(rows)
 
 
 def _engine(args):

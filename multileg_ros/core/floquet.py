@@ -21,7 +21,8 @@ from multileg_ros.core import integrators
 from multileg_ros.core.gaits import wave_array
 
 __all__ = ['FloquetResult', 'periodic_straight_walk', 'floquet_analysis', 'monodromy',
-           'monodromies', 'flow_batch', 'symmetry_generators', 'split_symmetries',
+           'monodromies', 'flow_batch', 'symmetry_generators', 'symmetry_bases',
+           'split_symmetries', 'leading_mode', 'leading_modes',
            'steady_walk_jacobian']
 
 DEFAULT_STEPS_PER_PERIOD = 600
@@ -169,10 +170,9 @@ def monodromies(params, gait_list, states0, steps=DEFAULT_STEPS_PER_PERIOD,
     batch = np.concatenate([np.concatenate((s[None, :], s + perturbations, s - perturbations))
                             for s in states0])
     group = 2 * size + 1
-    body_list = (None if not isinstance(params, (list, tuple))
-                 else [p for p in params for _ in range(group)])
-    end = flow_batch(body_list or params, [g for g in gait_list for _ in range(group)], batch,
-                     steps)
+    if isinstance(params, (list, tuple)):
+        params = [p for p in params for _ in range(group)]
+    end = flow_batch(params, [g for g in gait_list for _ in range(group)], batch, steps)
     end = end.reshape(len(states0), group, size)
     matrices = np.swapaxes(end[:, 1:size + 1] - end[:, size + 1:], 1, 2) / (2.0 * epsilon)
     return matrices, end[:, 0]
@@ -191,13 +191,56 @@ def monodromy(params, gait, state0, steps=DEFAULT_STEPS_PER_PERIOD, epsilon=DIFF
     return matrices[0], end_states[0]
 
 
-def _split_symmetries(matrix, generators):
-    """Multipliers on the symmetry subspace and on its orthogonal complement."""
-    basis, _ = np.linalg.qr(np.concatenate((generators, np.eye(matrix.shape[0])), axis=1))
-    symmetric, complement = basis[:, :generators.shape[1]], basis[:, generators.shape[1]:]
+def symmetry_bases(state, params):
+    """Orthonormal bases of the symmetry directions at ``state`` and of their complement
+    (the shape space), shapes ``(2 (N+2), 3)`` and ``(2 (N+2), 2 (N+2) - 3)``."""
+    generators = symmetry_generators(state, params)
+    basis, _ = np.linalg.qr(np.concatenate((generators, np.eye(state.size)), axis=1))
+    return basis[:, :generators.shape[1]], basis[:, generators.shape[1]:]
+
+
+def split_symmetries(matrix, state, params):
+    """Eigenvalues of ``matrix`` on the symmetry subspace and on its complement, the latter
+    largest first."""
+    symmetric, complement = symmetry_bases(state, params)
     neutral = np.linalg.eigvals(symmetric.T @ matrix @ symmetric)
     shape = np.linalg.eigvals(complement.T @ matrix @ complement)
     return neutral, shape[np.argsort(-np.abs(shape))]
+
+
+def leading_mode(matrix, state, params, key=np.abs):
+    """The leading eigenvalue of ``matrix`` on the shape space (largest ``key``) and its
+    eigenvector in the full space; of a complex pair, the one with positive imaginary part.
+
+    ``key=np.abs`` for a monodromy (multipliers), ``np.real`` for a Jacobian (exponents).
+    """
+    _, shape = symmetry_bases(state, params)
+    values, vectors = np.linalg.eig(shape.T @ matrix @ shape)
+    best = int(np.argmax(key(values)))
+    value, vector = values[best], shape @ vectors[:, best]
+    if value.imag < 0:
+        value, vector = value.conjugate(), vector.conjugate()
+    return value, vector
+
+
+def leading_modes(params, gait_list, steps=DEFAULT_STEPS_PER_PERIOD):
+    """Leading Floquet exponent, multiplier and mode of each gait's straight walk, batched.
+
+    ``params`` is one body for all gaits or a list with one per gait (of the same N).
+
+    Returns
+    -------
+    list of (float, complex, ndarray)
+        ``(log|mu| / period, mu, eigenvector)`` per gait.
+    """
+    bodies = params if isinstance(params, (list, tuple)) else [params] * len(gait_list)
+    states0 = np.stack([periodic_straight_walk(b, g) for b, g in zip(bodies, gait_list)])
+    matrices, _ = monodromies(params, gait_list, states0, steps)
+    results = []
+    for body, gait, state, matrix in zip(bodies, gait_list, states0, matrices):
+        multiplier, vector = leading_mode(matrix, state, body)
+        results.append((float(np.log(abs(multiplier)) / gait.period), multiplier, vector))
+    return results
 
 
 def _analyse(params, gait, steps):
@@ -207,7 +250,7 @@ def _analyse(params, gait, steps):
     periodicity_error = float(np.max(np.abs(end[n_coordinates:] - state0[n_coordinates:])))
     # After one period the walk has moved along x: the generators at the start and the end
     # differ only in the rotation's x-y part, which the x and y shifts already span.
-    neutral, multipliers = _split_symmetries(matrix, symmetry_generators(state0, params))
+    neutral, multipliers = split_symmetries(matrix, state0, params)
     exponents = np.log(np.abs(multipliers)) / gait.period
     leading = multipliers[0]
     return FloquetResult(multipliers, exponents, float(exponents[0]),
@@ -267,8 +310,3 @@ def steady_walk_jacobian(params, forces, epsilon=DIFFERENCE_STEP):
     batch = np.concatenate((state + perturbations, state - perturbations))
     derivative = model.state_derivative(batch, forces, params)
     return (derivative[:size] - derivative[size:]).T / (2.0 * epsilon), state
-
-
-def split_symmetries(matrix, state, params):
-    """Eigenvalues of ``matrix`` on the symmetry subspace and on its complement."""
-    return _split_symmetries(matrix, symmetry_generators(state, params))

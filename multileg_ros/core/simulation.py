@@ -14,8 +14,9 @@ import numpy as np
 from multileg_ros.core import integrators, model
 from multileg_ros.core.gaits import wave_array
 
-__all__ = ['initial_state', 'split_state', 'simulate', 'simulate_many', 'simulate_batch',
-           'integrate_waves', 'SimulationResult', 'BatchResult', 'PAPER_INITIAL_ANGLE']
+__all__ = ['initial_state', 'perturb_joint_angles', 'split_state', 'simulate', 'simulate_many',
+           'simulate_batch', 'integrate_waves', 'SimulationResult', 'BatchResult',
+           'PAPER_INITIAL_ANGLE']
 
 PAPER_INITIAL_ANGLE = 0.01
 
@@ -43,13 +44,17 @@ def initial_state(params, initial_angle=PAPER_INITIAL_ANGLE, perturbation=0.0, s
             raise ValueError(f'{name} must be finite, got {value}')
     if perturbation < 0.0:
         raise ValueError(f'perturbation must not be negative, got {perturbation}')
-    n_links = params.n_links
-    joint_noise = perturbation * np.random.default_rng(seed).standard_normal(n_links - 1)
-    theta = np.full(n_links, float(initial_angle))
-    theta[1:] -= np.cumsum(joint_noise)
-    state = np.zeros(2 * (n_links + 2))
-    state[2:n_links + 2] = theta
-    return state
+    state = np.zeros(2 * params.n_coordinates)
+    state[2:params.n_coordinates] = float(initial_angle)
+    return perturb_joint_angles(state, params, perturbation, np.random.default_rng(seed))
+
+
+def perturb_joint_angles(state, params, size, rng):
+    """A copy of ``state`` with normal noise of standard deviation ``size`` [rad] added to
+    each joint angle (the head link's yaw kept), drawn from ``rng``."""
+    perturbed = np.array(state, dtype=float)
+    perturbed[3:params.n_coordinates] -= np.cumsum(size * rng.standard_normal(params.n_links - 1))
+    return perturbed
 
 
 def split_state(state, params):

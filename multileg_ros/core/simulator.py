@@ -111,9 +111,6 @@ class ChainSimulator:
     def qd(self):
         return split_state(self.state, self.params)[1]
 
-    def joint_names(self):
-        return [f'joint{j}' for j in range(1, self.params.n_links)]
-
     def joint_readout(self):
         """Joint angles [rad], rates [rad/s] and spring + damper torques, each ``(N-1,)``."""
         q, qd = self.q, self.qd

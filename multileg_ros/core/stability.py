@@ -20,11 +20,13 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
-from multileg_ros.core import floquet
-from multileg_ros.core.simulation import initial_state, integrate_waves, sample_times
+from multileg_ros.core import floquet, model
+from multileg_ros.core.simulation import (initial_state, integrate_waves, perturb_joint_angles,
+                                          sample_times, split_state)
 from multileg_ros.core.study_parameters import canonical, default_value, study_point
 
-__all__ = ['CriticalMode', 'CriticalResult', 'leading_floquet', 'critical_value',
+__all__ = ['CriticalMode', 'CriticalResult', 'leading_floquet', 'require_continuous',
+           'critical_value',
            'trace_boundary', 'continuation', 'Branch', 'DEFAULT_STEPS']
 
 DEFAULT_STEPS = 600
@@ -77,25 +79,6 @@ class CriticalResult:
         return asdict(self)
 
 
-def _shape_basis(state, params):
-    """Orthonormal bases of the symmetry directions and of their complement."""
-    generators = floquet.symmetry_generators(state, params)
-    basis, _ = np.linalg.qr(np.concatenate((generators, np.eye(state.size)), axis=1))
-    return basis[:, :generators.shape[1]], basis[:, generators.shape[1]:]
-
-
-def _leading_eigen(matrix, state, params, key):
-    """Leading eigenvalue of ``matrix`` on the shape space (by ``key``) and its eigenvector
-    in the full space; of a complex pair, the member with positive imaginary part."""
-    _, shape = _shape_basis(state, params)
-    values, vectors = np.linalg.eig(shape.T @ matrix @ shape)
-    best = np.argmax(key(values) + 1e-12 * np.sign(values.imag))
-    value, vector = values[best], shape @ vectors[:, best]
-    if value.imag < 0:
-        value, vector = value.conjugate(), vector.conjugate()
-    return value, vector
-
-
 def leading_floquet(points, gait_name, steps=DEFAULT_STEPS):
     """Leading Floquet exponent, multiplier and mode at many study points, batched.
 
@@ -117,18 +100,23 @@ def leading_floquet(points, gait_name, steps=DEFAULT_STEPS):
     for index, (body, _) in enumerate(built):
         by_size.setdefault(body.n_links, []).append(index)
     for indices in by_size.values():
-        bodies = [built[i][0] for i in indices]
-        gait_list = [built[i][1] for i in indices]
-        states0 = np.stack([floquet.periodic_straight_walk(b, g)
-                            for b, g in zip(bodies, gait_list)])
-        matrices, _ = floquet.monodromies(bodies, gait_list, states0, steps)
-        for i, body, gait, state, matrix in zip(indices, bodies, gait_list, states0, matrices):
-            multiplier, vector = _leading_eigen(matrix, state, body, np.abs)
-            results[i] = (float(np.log(abs(multiplier)) / gait.period), multiplier, vector)
+        modes = floquet.leading_modes([built[i][0] for i in indices],
+                                      [built[i][1] for i in indices], steps)
+        for i, mode in zip(indices, modes):
+            results[i] = mode
     return results
 
 
-def observed_mode(body, gait, vector, periods=12, samples_per_period=60, size=1e-7):
+def require_continuous(name):
+    """Refuse ``n_links`` where a root or a branch needs a continuous parameter."""
+    if name == 'n_links':
+        raise ValueError('n_links is a whole number: a crossing, boundary or branch needs a '
+                         'continuous parameter (use multileg sweep over n_links)')
+    return name
+
+
+def observed_mode(body, gait, vector, standing=False, periods=12, samples_per_period=60,
+                  size=1e-7):
     """The critical mode as the body performs it, and its frequency [cycles/time].
 
     A multiplier gives the mode's frequency only modulo the forcing's, so the direction of
@@ -146,13 +134,12 @@ def observed_mode(body, gait, vector, periods=12, samples_per_period=60, size=1e
     step = gait.period / (10 * samples_per_period)
     time = sample_times(periods * gait.period, 10 * step)
     states = integrate_waves(body, [gait], start[None], time, 'rk4', step=step)[:, 0]
-    theta = states[:, 2:body.n_links + 2]
-    phi = (theta[:, :-1] - theta[:, 1:]) / size
+    phi = model.joint_angles(split_state(states, body)[0]) / size
     spectrum = np.fft.rfft(phi - phi.mean(axis=0), axis=0)
     peak = 1 + int(np.argmax(np.sum(np.abs(spectrum[1:]) ** 2, axis=1)))
     frequency = peak / (time[-1] + time[1])
     # The positive-frequency bin of A cos(2 pi f t + psi) is proportional to A exp(i psi).
-    return joint_mode(spectrum[peak], standing=False), float(frequency)
+    return joint_mode(spectrum[peak], standing), float(frequency)
 
 
 def joint_mode(phi, standing):
@@ -173,14 +160,15 @@ def joint_mode(phi, standing):
     return CriticalMode(amplitude.tolist(), phase.tolist(), direction, 2.0 * math.pi / abs(step))
 
 
-def _exponent_function(gait_name, name, fixed, steps):
+def _floquet_function(gait_name, name, fixed, steps):
+    """``floquet(value)``: :func:`leading_floquet` at one value of ``name``, remembered."""
     cache = {}
 
-    def exponent(value):
+    def at(value):
         if value not in cache:
-            cache[value] = leading_floquet([{**fixed, name: value}], gait_name, steps)[0][0]
+            cache[value] = leading_floquet([{**fixed, name: value}], gait_name, steps)[0]
         return cache[value]
-    return exponent
+    return at
 
 
 def _find_bracket(exponent, name, start):
@@ -242,13 +230,13 @@ def critical_value(gait_name, name, bracket=None, fixed=None, steps=DEFAULT_STEP
     ValueError
         For a bad parameter, bracket or value, or no crossing (with the exponents seen).
     """
-    name = canonical(name)
-    if name == 'n_links':
-        raise ValueError('n_links is a whole number: there is no crossing to refine (use '
-                         'multileg sweep over n_links)')
+    name = require_continuous(canonical(name))
     fixed = _check_fixed(name, fixed)
     study_point(gait_name, fixed)
-    exponent = _exponent_function(gait_name, name, fixed, steps)
+    floquet_at = _floquet_function(gait_name, name, fixed, steps)
+
+    def exponent(value):
+        return floquet_at(value)[0]
     if bracket is None:
         low, high = _find_bracket(exponent, name, default_value(gait_name, name))
     else:
@@ -263,11 +251,11 @@ def critical_value(gait_name, name, bracket=None, fixed=None, steps=DEFAULT_STEP
                              f'{exponent(high):+.4g} at {high:g}')
     root = brentq(exponent, low, high, xtol=1e-14, rtol=ROOT_RTOL)
     body, gait = study_point(gait_name, {**fixed, name: root})
-    [(_, multiplier, vector)] = leading_floquet([{**fixed, name: root}], gait_name, steps)
+    _, multiplier, vector = floquet_at(root)
     angle = float(abs(np.angle(multiplier)))
     if gait_name == 'constant':
         jacobian, state = floquet.steady_walk_jacobian(body, gait.forces(0.0, body.n_links))
-        eigenvalue, _ = _leading_eigen(jacobian, state, body, np.real)
+        eigenvalue, _ = floquet.leading_mode(jacobian, state, body, np.real)
         oscillating = abs(eigenvalue.imag) > 1e-6
         kind = ('Hopf bifurcation (flutter: a complex pair of eigenvalues crosses)'
                 if oscillating else 'divergence (a real eigenvalue crosses zero)')
@@ -279,9 +267,7 @@ def critical_value(gait_name, name, bracket=None, fixed=None, steps=DEFAULT_STEP
         oscillating = True
         kind = ('Neimark-Sacker bifurcation (flutter: a complex pair of multipliers crosses '
                 'the unit circle)')
-    mode, frequency = observed_mode(body, gait, vector)
-    if not oscillating:
-        mode = joint_mode(np.array(mode.amplitude) * np.exp(1j * np.array(mode.phase)), True)
+    mode, frequency = observed_mode(body, gait, vector, standing=not oscillating)
     return CriticalResult(gait_name, name, float(root), kind, float(abs(multiplier)), angle,
                           mode, (low, high), (exponent(low), exponent(high)), fixed, frequency)
 
@@ -300,10 +286,7 @@ def trace_boundary(gait_name, x_name, y_name, rows, fixed=None, steps=DEFAULT_ST
     list of (x, y)
         Sorted by x, then y.
     """
-    y_name = canonical(y_name)
-    if y_name == 'n_links':
-        raise ValueError('--y n_links: a whole number; the boundary needs a continuous '
-                         'parameter on the y axis')
+    y_name = require_continuous(canonical(y_name))
     fixed = dict(fixed or {})
     brackets = []
     for x in sorted({row[x_name] for row in rows}):
@@ -355,23 +338,14 @@ class Branch:
     onset_from_branch: float = None
 
 
-def _kicked(state, body, size, rng):
-    """``state`` with seeded normal noise of ``size`` [rad] on the joint angles: a straight
-    body stays exactly straight, so an unstable straight walk needs a seed to leave."""
-    kicked = state.copy()
-    kicked[3:body.n_links + 2] -= np.cumsum(size * rng.standard_normal(body.n_links - 1))
-    return kicked
-
-
 def _run_point(gait_name, values, state, t_settle, t_measure, step, output_interval):
     body, gait = study_point(gait_name, values)
     time = sample_times(t_settle + t_measure, output_interval)
     states = integrate_waves(body, [gait], state[None], time, 'rk4', step=step)[:, 0]
     late = time >= t_settle - 1e-9
-    theta = states[late, 2:body.n_links + 2]
-    envelope = np.max(np.abs(theta[:, :-1] - theta[:, 1:]), axis=1)
-    n = body.n_coordinates
-    speed = np.hypot(states[late, n], states[late, n + 1])
+    q, qd = split_state(states[late], body)
+    envelope = np.max(np.abs(model.joint_angles(q)), axis=1)
+    speed = model.head_speed(qd)
     end = states[-1].copy()
     end[:2] = 0.0  # the next point starts at the origin: the walk is translation-invariant
     # Settled: the same amplitude in both halves of the window (or a straight walk).
@@ -403,7 +377,7 @@ def continuation(gait_name, axis, fixed=None, t_settle=300.0, t_measure=300.0, s
         boundary (1/2 expected) and the onset extrapolated from the branch itself.
     """
     name, values = axis
-    name = canonical(name)
+    name = require_continuous(canonical(name))
     fixed = _check_fixed(name, fixed)
     values = [float(v) for v in values]
     points = [{**fixed, name: v} for v in values]
@@ -414,9 +388,10 @@ def continuation(gait_name, axis, fixed=None, t_settle=300.0, t_measure=300.0, s
     for label, order in (('up', range(len(values))), ('down', reversed(range(len(values))))):
         amplitude, speed, settled = ([None] * len(values) for _ in range(3))
         for i in order:
+            # A straight body stays exactly straight: the kick seeds an unstable walk.
             amplitude[i], speed[i], state, settled[i] = _run_point(
-                gait_name, points[i], _kicked(state, body, kick, rng), t_settle, t_measure,
-                step, output_interval)
+                gait_name, points[i], perturb_joint_angles(state, body, kick, rng), t_settle,
+                t_measure, step, output_interval)
         passes[label] = (amplitude, speed, settled)
     exponents = [e for e, _, _ in leading_floquet(points, gait_name, steps)]
     branch = Branch(name, values, *passes['up'][:2], *passes['down'][:2], exponents,

@@ -112,17 +112,6 @@ class SweepSpec:
         return chunks
 
 
-def _floquet_exponents(params, gait_list, steps):
-    """Leading Floquet exponent of each gait's straight walk, all in one batched flow."""
-    states0 = np.stack([floquet.periodic_straight_walk(params, g) for g in gait_list])
-    matrices, _ = floquet.monodromies(params, gait_list, states0, steps)
-    exponents = []
-    for gait, state0, matrix in zip(gait_list, states0, matrices):
-        _, multipliers = floquet.split_symmetries(matrix, state0, params)
-        exponents.append(float(np.log(np.abs(multipliers[0])) / gait.period))
-    return exponents
-
-
 def run_batch(spec_dict, members):
     """Simulate and analyse one batch of points (same body); returns one row per point.
 
@@ -131,7 +120,8 @@ def run_batch(spec_dict, members):
     spec = SweepSpec.from_dict(spec_dict)
     params = spec.body_of(members[0][1])
     gait_list = [spec.gait_of(values) for _, values in members]
-    exponents = _floquet_exponents(params, gait_list, spec.floquet_steps)
+    exponents = [exponent for exponent, _, _ in
+                 floquet.leading_modes(params, gait_list, spec.floquet_steps)]
     if spec.exponent_only:
         return [{'index': index, **values, 'leading_exponent': exponent}
                 for (index, values), exponent in zip(members, exponents)]

@@ -17,7 +17,7 @@ from multileg_ros.ros import conversions, node_parameters
 from multileg_ros.core.model import ChainParameters
 from multileg_ros.ros.node_main import run_node, STEADY_CLOCK
 from multileg_ros.ros.node_parameters import ParameterSpec
-from multileg_ros.ros.urdf import chain_urdf
+from multileg_ros.ros.urdf import chain_urdf, joint_names, link_names
 from multileg_ros.core.simulator import ChainSimulator
 
 NODE_NAME = 'sim_node'
@@ -135,7 +135,7 @@ class SimNode(Node):
                           or self.real_time_factor != 1.0)
         self.duration_steps = (math.ceil(values['duration'] / step - 1e-9)
                                if values['duration'] > 0.0 else None)
-        self.joint_names = self.sim.joint_names()
+        self.joint_names = joint_names(params.n_links)
         self.frame_id = values['frame_id']
 
         self.joint_pub = self.create_publisher(JointState, 'joint_states', STATE_QOS)
@@ -165,7 +165,7 @@ class SimNode(Node):
         self.last_command_step = None
         self.command_timed_out = False
         self.steps_per_command = values['steps_per_command']
-        self.link_names = [f'link{i}' for i in range(1, params.n_links + 1)]
+        self.link_names = link_names(params.n_links)
         self.next_progress = 1
         self.started = False
         self.awaited_step = None

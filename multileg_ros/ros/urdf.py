@@ -17,10 +17,20 @@ No rclpy here: ``multileg urdf`` writes the file offline, sim_node publishes it.
 
 from xml.etree import ElementTree
 
-__all__ = ['chain_urdf']
+__all__ = ['chain_urdf', 'joint_names', 'link_names']
 
 WIDTH_FRACTION = 0.1
 HEIGHT_FRACTION = 0.05
+
+
+def joint_names(n_links):
+    """``joint1`` ... ``joint{N-1}``: the joints of the URDF and of ``joint_states``."""
+    return [f'joint{i}' for i in range(1, n_links)]
+
+
+def link_names(n_links):
+    """``link1`` (the head) ... ``linkN``: the links of the URDF and of ``applied_forces``."""
+    return [f'link{i}' for i in range(1, n_links + 1)]
 
 
 def _number(value):
@@ -52,8 +62,9 @@ def chain_urdf(params, name=None):
     ElementTree.SubElement(material, 'color', rgba='0.8 0.4 0.1 1')
     centre = _xyz(-0.5 * length)
     size = _xyz(length, WIDTH_FRACTION * length, HEIGHT_FRACTION * length)
-    for i in range(1, n_links + 1):
-        link = ElementTree.SubElement(robot, 'link', name=f'link{i}')
+    links = link_names(n_links)
+    for name in links:
+        link = ElementTree.SubElement(robot, 'link', name=name)
         inertial = ElementTree.SubElement(link, 'inertial')
         ElementTree.SubElement(inertial, 'origin', xyz=centre, rpy='0 0 0')
         ElementTree.SubElement(inertial, 'mass', value=_number(params.mass))
@@ -66,10 +77,10 @@ def chain_urdf(params, name=None):
         geometry = ElementTree.SubElement(visual, 'geometry')
         ElementTree.SubElement(geometry, 'box', size=size)
         ElementTree.SubElement(visual, 'material', name='body')
-    for i in range(1, n_links):
-        _joint(robot, f'joint{i}', 'continuous', f'link{i}', f'link{i + 1}', length)
+    for joint, parent, child in zip(joint_names(n_links), links[:-1], links[1:]):
+        _joint(robot, joint, 'continuous', parent, child, length)
     ElementTree.SubElement(robot, 'link', name='tail')
-    _joint(robot, 'tail_joint', 'fixed', f'link{n_links}', 'tail', length)
+    _joint(robot, 'tail_joint', 'fixed', links[-1], 'tail', length)
     ElementTree.indent(robot)
     return '<?xml version="1.0"?>\n' + ElementTree.tostring(robot, encoding='unicode') + '\n'
 
