@@ -5,17 +5,16 @@ from setuptools import find_packages, setup
 package_name = 'multileg_ros'
 
 # ROS 2 packages are not install_requires: on a ROS install they come from the distribution.
-# In a plain virtual environment, the 'ros' extra brings the ROS 2 Kilted wheels.
-ROS_WHEELS = [
-    'ros-kilted-rclpy',
-    'ros-kilted-rmw-fastrtps-cpp',
-    'ros-kilted-std-msgs',
-    'ros-kilted-sensor-msgs',
-    'ros-kilted-geometry-msgs',
-    'ros-kilted-visualization-msgs',
-    'ros-kilted-rosgraph-msgs',
-    'ros-kilted-std-srvs',
-]
+# In a plain virtual environment one extra brings one distribution's PyPI wheels: 'ros' (or
+# 'ros-kilted') for Kilted, 'ros-jazzy' for Jazzy.  Both sets need the 'ros-rclpy'
+# distribution, so a virtual environment holds one of them.
+ROS_PACKAGES = ('rclpy', 'rmw-fastrtps-cpp', 'std-msgs', 'sensor-msgs', 'geometry-msgs',
+                'visualization-msgs', 'rosgraph-msgs', 'std-srvs')
+
+
+def ros_wheels(distribution):
+    return [f'ros-{distribution}-{package}' for package in ROS_PACKAGES]
+
 
 setup(
     name=package_name,
@@ -31,7 +30,9 @@ setup(
     install_requires=['setuptools', 'numpy', 'scipy', 'numba', 'matplotlib', 'pyyaml',
                       'rosbags>=0.11'],
     extras_require={
-        'ros': ROS_WHEELS,
+        'ros': ros_wheels('kilted'),
+        'ros-kilted': ros_wheels('kilted'),
+        'ros-jazzy': ros_wheels('jazzy'),
         'dask': ['dask[distributed]'],
         'test': ['pytest', 'colcon-core', 'colcon-ros', 'colcon-python-setup-py',
                  'ros-ament-package', 'yourdfpy'],

@@ -21,6 +21,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 
 import numba
@@ -224,10 +225,15 @@ def bench_sweep_command():
         now, 's', target=5, note='the code before the kernel, run now')
 
 
-def ros_environment(domain_id):
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+def ros_environment(domain_id, executor='single'):
+    """The nodes' environment; ``executor`` chooses their executor (``single``, the nodes'
+    own, or rclpy's experimental ``events``, for the side-by-side rows)."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), MULTILEG_ROS_EXECUTOR=executor)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     return env
+
+
+EXECUTORS = ('single', 'events')
 
 
 LOG_TIME = re.compile(r'\[(\d+\.\d+)\]')
@@ -241,9 +247,9 @@ def sim_real_time_factor(stderr, duration):
     return duration / (end - start)
 
 
-def bench_lock_step(duration):
+def bench_lock_step(duration, executor):
     """sim_node + gait_node in lock-step, one command per 0.01 step, as fast as they go."""
-    env = ros_environment(90)
+    env = ros_environment(90, executor)
     gait = subprocess.Popen([str(BIN / 'gait_node'), '--ros-args', '-p', 'gait:=direct',
                              '-p', 'lock_step:=true'], env=env, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
@@ -254,32 +260,32 @@ def bench_lock_step(duration):
     finally:
         gait.send_signal(2)
         gait.wait(10)
-    row('sim_node + gait_node lock-step, 2 processes', '', None,
-        sim_real_time_factor(sim.stderr, duration), 'x', sim_real_time_factor(sim.stderr,
-                                                                               duration), 25,
-        note='real-time factor, N = 10, 0.01 per command')
+    factor = sim_real_time_factor(sim.stderr, duration)
+    row('sim_node + gait_node lock-step, 2 processes', executor, None, factor, 'x', factor,
+        25, note='real-time factor, N = 10, 0.01 per command')
     with tempfile.NamedTemporaryFile('w', suffix='.yaml') as params:
         params.write(f'sim_node:\n  ros__parameters:\n    lock_step: true\n    duration: '
                      f'{duration}\ngait_node:\n  ros__parameters:\n    lock_step: true\n'
                      '    gait: direct\n')
         params.flush()
         walk = subprocess.run([str(BIN / 'walk'), '--ros-args', '--params-file', params.name],
-                              env=ros_environment(92), capture_output=True, text=True,
-                              timeout=600)
+                              env=ros_environment(92, executor), capture_output=True,
+                              text=True, timeout=600)
     factor = sim_real_time_factor(walk.stderr, duration)
-    row('  the same in one process (walk)', '', None, factor, 'x', factor, 25)
+    row('  the same in one process (walk)', executor, None, factor, 'x', factor, 25)
 
 
-def bench_fast_mode(duration, n_links, target):
+def bench_fast_mode(duration, n_links, target, executor):
     sim = subprocess.run([str(BIN / 'sim_node'), '--ros-args', '-p', 'real_time_factor:=0.0',
                           '-p', f'duration:={duration}', '-p', f'n_links:={n_links}'],
-                         env=ros_environment(93), capture_output=True, text=True, timeout=600)
+                         env=ros_environment(93, executor), capture_output=True, text=True,
+                         timeout=600)
     factor = sim_real_time_factor(sim.stderr, duration)
-    row(f'sim_node free-running, N = {n_links}, 100 Hz out', '', None, factor, 'x', factor,
-        target, note='real-time factor, step 0.01')
+    row(f'sim_node free-running, N = {n_links}, 100 Hz out', executor, None, factor, 'x',
+        factor, target, note='real-time factor, step 0.01, nobody subscribed')
 
 
-def bench_publish_jitter(seconds):
+def bench_publish_jitter(seconds, executor):
     """99th percentile of |receive interval - 1 ms| of joint_states at 1 kHz, real time."""
     import rclpy
     from rclpy.context import Context
@@ -292,7 +298,7 @@ def bench_publish_jitter(seconds):
                             'integration_step:=0.001', '-p', 'publish_rate:=1000.0', '-p',
                             f'duration:={seconds + 2}', '-p', 'wait_for_subscribers:=1', '-p',
                             'wait_for_topics:=[joint_states, head_pose, head_twist]'],
-                           env=ros_environment(91), stdout=subprocess.DEVNULL,
+                           env=ros_environment(91, executor), stdout=subprocess.DEVNULL,
                            stderr=subprocess.DEVNULL)
     context = Context()
     rclpy.init(context=context, domain_id=91)
@@ -305,20 +311,92 @@ def bench_publish_jitter(seconds):
         # sim_node starts once each state topic has a subscriber.
         node.create_subscription(PoseStamped, 'head_pose', lambda _: None, qos)
         node.create_subscription(TwistStamped, 'head_twist', lambda _: None, qos)
-        executor = make_executor(context)
-        executor.add_node(node)
+        probe = make_executor(context)
+        probe.add_node(node)
         deadline = time.monotonic() + seconds + 30
         while sim.poll() is None and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.1)
+            probe.spin_once(timeout_sec=0.1)
     finally:
         sim.send_signal(2)
         sim.wait(10)
         context.try_shutdown()
     error_ms = np.abs(np.diff(np.array(arrivals[200:])) - 1e-3) * 1e3
     p99 = float(np.percentile(error_ms, 99))
-    row('sim_node real time, 1 kHz joint_states', '', None, p99, 'ms', p99, 1.0,
+    row('sim_node real time, 1 kHz joint_states', executor, None, p99, 'ms', p99, 1.0,
         at_most=True, note=f'p99 |interval - 1 ms| over {len(error_ms)} intervals '
                            f'(median {np.median(error_ms):.3f} ms)')
+
+
+def bench_flood(seconds=5.0):
+    """sim_node at real time under a flood of link_forces from other processes, as fast as
+    rclpy publishes: the 100 Hz states counted by arrival at this process."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+    from std_srvs.srv import SetBool
+    for flooders in (1, 2):
+        for kind in ('malformed', 'out_of_range', 'valid'):
+            domain = 94 + flooders
+            env = ros_environment(domain)
+            sim = subprocess.Popen([str(BIN / 'sim_node')], env=env, stdout=subprocess.DEVNULL,
+                                   stderr=subprocess.DEVNULL)
+            context = Context()
+            rclpy.init(context=context, domain_id=domain)
+            arrivals, flood = [], []
+            try:
+                node = Node('flood_probe', context=context)
+                node.create_subscription(
+                    JointState, 'joint_states', lambda _: arrivals.append(time.monotonic()),
+                    QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+                pause = node.create_client(SetBool, '/sim_node/pause')
+                probe = SingleThreadedExecutor(context=context)
+                probe.add_node(node)
+                while len(arrivals) < 100:
+                    probe.spin_once(timeout_sec=0.1)
+                flood = [subprocess.Popen([sys.executable, str(Path(__file__).parent /
+                                                               'flooder.py'),
+                                           kind, str(seconds)], env=env,
+                                          stdout=subprocess.PIPE, text=True)
+                         for _ in range(flooders)]
+                lines = [[] for _ in flood]
+                readers = [threading.Thread(target=lambda p=p, out=out: out.extend(p.stdout),
+                                            daemon=True) for p, out in zip(flood, lines)]
+                for reader in readers:
+                    reader.start()
+                # Keep taking states while the flooders start, so no backlog is counted.
+                while not all(lines):
+                    probe.spin_once(timeout_sec=0.01)
+                start = time.monotonic()
+                while time.monotonic() - start < 1.0:
+                    probe.spin_once(timeout_sec=0.01)
+                asked = time.monotonic()
+                answer = pause.call_async(SetBool.Request(data=False))
+                while not answer.done():
+                    probe.spin_once(timeout_sec=0.01)
+                answered_ms = (time.monotonic() - asked) * 1e3
+                while any(process.poll() is None for process in flood):
+                    probe.spin_once(timeout_sec=0.01)
+                end = time.monotonic()
+                for reader in readers:
+                    reader.join(10.0)
+                sent = sum(int(out[1].split()[1]) for out in lines)
+            finally:
+                for process in flood:
+                    process.kill()
+                sim.send_signal(2)
+                sim.wait(10)
+                context.try_shutdown()
+            window = [t for t in arrivals if start <= t <= end]
+            due = (end - start) / 0.01
+            gaps = np.diff([start] + window + [end]) * 1e3
+            share = len(window) / due
+            row(f'flood, {kind}, {flooders} flooder(s)', '', None, 100 * share, '%', 100 * share,
+                95, note=f'{len(window)} of {due:.0f} states arrived; p99 gap '
+                         f'{np.percentile(gaps, 99):.1f} ms (target <= 20); ~/pause '
+                         f'{answered_ms:.1f} ms; {sent / seconds:.0f} commands/s')
 
 
 def main():
@@ -327,6 +405,7 @@ def main():
                         help='repeat the integration, run the sweep baseline at full length')
     parser.add_argument('--quick', action='store_true', help='fewer repetitions')
     parser.add_argument('--no-ros', action='store_true', help='skip the node cases')
+    parser.add_argument('--ros-only', action='store_true', help='only the node cases')
     args = parser.parse_args()
     print(f'machine: {os.cpu_count()} cores, {platform.machine()}, Python '
           f'{platform.python_version()}; numpy {np.__version__}, scipy {scipy.__version__}, '
@@ -335,16 +414,20 @@ def main():
     check_baseline()
     print(f'{"case":<44} {"baseline":<22} {"base":>10} {"project":>10} {"unit":<4} '
           f'{"ratio":>8} {"target":>8} verdict')
-    bench_rhs(args.quick)
-    bench_reproduction_integration(args.full)
-    bench_reproduce_process()
-    bench_sweep(args.full)
-    bench_sweep_command()
+    if not args.ros_only:
+        bench_rhs(args.quick)
+        bench_reproduction_integration(args.full)
+        bench_reproduce_process()
+        bench_sweep(args.full)
+        bench_sweep_command()
     if not args.no_ros:
-        bench_lock_step(60.0 if args.full else 20.0)
-        bench_fast_mode(60.0, 10, 50)
-        bench_fast_mode(10.0, 1000, None)
-        bench_publish_jitter(10.0)
+        # The nodes' executor, then rclpy's experimental events executor for comparison.
+        for executor in EXECUTORS:
+            bench_lock_step(60.0 if args.full else 20.0, executor)
+            bench_fast_mode(60.0, 10, 50, executor)
+            bench_fast_mode(10.0, 1000, None, executor)
+            bench_publish_jitter(10.0, executor)
+        bench_flood()
     print('  (ratios: baseline / project; medians of alternating pairs where repeated; '
           f'numba threading layer: {numba.threading_layer()})')
 

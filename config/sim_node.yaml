@@ -15,6 +15,7 @@ sim_node:
     initial_angle: 0.01         # yaw of every link at start [rad]
     perturbation: 1.0e-9        # std. dev. of the seeded joint-angle perturbation [rad]
     seed: 0
+    max_force: 2000.0           # largest |force| on one link a command may hold
     command_timeout: 1.0        # [s] without link_forces before falling back to zero force
     duration: 0.0               # simulated time to run, then exit (0: forever)
     real_time_factor: 1.0       # 1: wall clock, k: k times faster, 0: as fast as possible

@@ -10,13 +10,21 @@
   <arg name="gait" default="direct" description="constant, direct or retrograde"/>
   <arg name="n_links" default="10" description="number of links N of both nodes"/>
   <arg name="real_time_factor" default="1.0"
-       description="1: wall clock, k: k times faster, 0: as fast as possible"/>
+       description="1: wall clock, k: k times faster, 0: as fast as possible (lock-step)"/>
   <arg name="lock_step" default="false"
        description="the simulator waits for each command (repeatable runs)"/>
   <arg name="use_sim_time" default="false"
-       description="both nodes on the simulator's /clock (set it with real_time_factor != 1)"/>
+       description="the nodes on the simulator's /clock (implied whenever sim_node owns time)"/>
   <arg name="record" default="false" description="start bag_recorder too"/>
   <arg name="bag" default="walk_bag" description="directory of the new bag (with record)"/>
+
+  <!-- As fast as possible means lock-step: free running, the gait would sample the wave at
+       whatever simulated instants its timer happens to see, and the physics would depend on
+       the machine's speed. -->
+  <let name="run_lock_step" value="$(eval '&quot;$(var lock_step)&quot;.lower() == &quot;true&quot; or float(&quot;$(var real_time_factor)&quot;) == 0.0')"/>
+  <!-- sim_node owns time (publishes /clock) in lock-step and at any real-time factor but 1:
+       then the gait and the recorder follow it. -->
+  <let name="follow_sim_time" value="$(eval '&quot;$(var use_sim_time)&quot;.lower() == &quot;true&quot; or &quot;$(var run_lock_step)&quot; == &quot;True&quot; or float(&quot;$(var real_time_factor)&quot;) != 1.0')"/>
 
   <!-- With record, sim_node holds its first state until the recorder listens. -->
   <let name="subscribers_to_wait_for" value="0"/>
@@ -26,7 +34,7 @@
     <param from="$(find-pkg-share multileg_ros)/config/sim_node.yaml"/>
     <param name="n_links" value="$(var n_links)"/>
     <param name="real_time_factor" value="$(eval 'float($(var real_time_factor))')"/>
-    <param name="lock_step" value="$(var lock_step)"/>
+    <param name="lock_step" value="$(var run_lock_step)"/>
     <param name="use_sim_time" value="$(var use_sim_time)"/>
     <param name="wait_for_subscribers" value="$(var subscribers_to_wait_for)"/>
   </node>
@@ -35,14 +43,14 @@
     <param from="$(find-pkg-share multileg_ros)/config/gait_node.yaml"/>
     <param name="gait" value="$(var gait)"/>
     <param name="n_links" value="$(var n_links)"/>
-    <param name="lock_step" value="$(var lock_step)"/>
-    <param name="use_sim_time" value="$(var use_sim_time)"/>
+    <param name="lock_step" value="$(var run_lock_step)"/>
+    <param name="use_sim_time" value="$(var follow_sim_time)"/>
   </node>
 
   <node pkg="multileg_ros" exec="bag_recorder" name="bag_recorder" output="screen"
         if="$(var record)">
     <param from="$(find-pkg-share multileg_ros)/config/bag_recorder.yaml"/>
     <param name="output" value="$(var bag)"/>
-    <param name="use_sim_time" value="$(var use_sim_time)"/>
+    <param name="use_sim_time" value="$(var follow_sim_time)"/>
   </node>
 </launch>

@@ -9,7 +9,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).parent))
 
 import pytest  # noqa: E402
 
-from ros_helpers import fresh_domain_id, Participant  # noqa: E402
+from ros_helpers import fresh_domain_id, kill_leftovers, Participant  # noqa: E402
 
 
 @pytest.fixture
@@ -24,3 +24,11 @@ def participant(domain_id):
     p = Participant(domain_id)
     yield p
     p.close()
+
+
+@pytest.fixture(autouse=True)
+def no_leftover_processes():
+    """A node process that a failed test left running is killed, not left to load the
+    machine for the tests after it."""
+    yield
+    kill_leftovers()

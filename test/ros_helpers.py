@@ -5,6 +5,7 @@ import os
 from pathlib import Path
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -20,13 +21,29 @@ def fresh_domain_id():
     return 1 + (os.getpid() * 13 + next(_domain_counter)) % 100
 
 
+# Every process a test starts, so that one left running by a failed test is ended.
+STARTED = []
+
+
 def start_console_script(name, parameters, domain_id, extra_args=()):
     """Start an installed console script the way a user types it."""
     executable = BIN / name
     assert executable.exists(), f'{executable} is not installed'
     command = [str(executable)] + parameter_arguments(parameters) + list(extra_args)
-    return subprocess.Popen(command, env=ros_environment(domain_id), stdin=subprocess.DEVNULL,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    process = subprocess.Popen(command, env=ros_environment(domain_id),
+                               stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                               stderr=subprocess.STDOUT, text=True)
+    STARTED.append(process)
+    return process
+
+
+def kill_leftovers():
+    """Kill what a test started and left running (it failed before stopping it)."""
+    while STARTED:
+        process = STARTED.pop()
+        if process.poll() is None:
+            process.kill()
+            process.wait()
 
 
 def stop(process, timeout=15.0):
@@ -40,6 +57,31 @@ def stop(process, timeout=15.0):
         output, _ = process.communicate()
         pytest.fail(f'process did not stop on SIGINT:\n{output}')
     return process.returncode, output
+
+
+class Output:
+    """Collects a process's output in a thread; can wait for a line."""
+
+    def __init__(self, process):
+        self.lines = []
+        self.thread = threading.Thread(target=self._read, args=(process,), daemon=True)
+        self.thread.start()
+
+    def _read(self, process):
+        for line in process.stdout:
+            self.lines.append(line)
+
+    def wait_for(self, text, timeout=30.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if any(text in line for line in self.lines):
+                return
+            time.sleep(0.02)
+        pytest.fail(f'no {text!r} within {timeout} s:\n' + ''.join(self.lines))
+
+    def text(self):
+        self.thread.join(10.0)
+        return ''.join(self.lines)
 
 
 class Participant:

@@ -100,16 +100,95 @@ def test_every_parameter_is_declared_by_its_node(launch):
                 assert param.get('name') in declared, (node.get('exec'), param.get('name'))
 
 
+def substitute(text, values):
+    """``text`` with the launch substitutions this file uses resolved, innermost first:
+    ``$(var NAME)``, ``$(find-pkg-share PKG)`` (the source tree) and ``$(eval 'EXPR')``
+    (Python, as ros2 launch evaluates it)."""
+    while '$(' in text:
+        start = text.rindex('$(')
+        depth, end = 0, start + 1
+        for end in range(start + 1, len(text)):
+            depth += {'(': 1, ')': -1}.get(text[end], 0)
+            if depth == 0:
+                break
+        kind, _, argument = text[start + 2:end].partition(' ')
+        if kind == 'var':
+            value = values[argument]
+        elif kind == 'find-pkg-share':
+            value = str(REPO)
+        elif kind == 'eval':
+            value = str(eval(argument.strip().strip("'"), {'__builtins__': {'float': float}}))
+        else:
+            raise AssertionError(f'substitution $({kind}) is not covered by this test')
+        text = text[:start] + value + text[end + 1:]
+    return text
+
+
+def truthy(text):
+    return text.strip().lower() in ('true', '1')
+
+
+def launched_nodes(launch, **arguments):
+    """``{executable: {parameter: value}}`` of the nodes the launch file starts with these
+    arguments, parameter files first, then the ``<param name= value=>`` that follow."""
+    values, nodes = {}, {}
+    for element in launch:
+        condition = element.get('if')
+        if condition is not None and not truthy(substitute(condition, values)):
+            continue
+        if element.tag == 'arg':
+            values[element.get('name')] = str(arguments.pop(element.get('name'),
+                                                            element.get('default')))
+        elif element.tag == 'let':
+            values[element.get('name')] = substitute(element.get('value'), values)
+        elif element.tag == 'node':
+            parameters = {}
+            for param in element.findall('param'):
+                if param.get('from'):
+                    path = Path(substitute(param.get('from'), values))
+                    parameters.update(yaml.safe_load(path.read_text())
+                                      [element.get('name')]['ros__parameters'])
+                else:
+                    parameters[param.get('name')] = yaml.safe_load(
+                        substitute(param.get('value'), values))
+            nodes[element.get('exec')] = parameters
+    assert not arguments, f'not arguments of the launch file: {arguments}'
+    return nodes
+
+
 def test_shared_arguments_reach_both_nodes(launch):
-    passed = {node.get('exec'): {p.get('name'): p.get('value') for p in node.findall('param')
-                                 if p.get('name')}
-              for node in launch.findall('.//node')}
-    for name in ('n_links', 'lock_step', 'use_sim_time'):
-        assert passed['sim_node'][name] == passed['gait_node'][name] == f'$(var {name})'
-    assert passed['gait_node']['gait'] == '$(var gait)'
-    assert '$(var real_time_factor)' in passed['sim_node']['real_time_factor']
-    recorder = launch.find(".//node[@exec='bag_recorder']")
-    assert recorder.get('if') == '$(var record)'
+    nodes = launched_nodes(launch, gait='retrograde', n_links=20, lock_step='true')
+    for name, value in (('n_links', 20), ('lock_step', True)):
+        assert nodes['sim_node'][name] == nodes['gait_node'][name] == value
+    assert nodes['gait_node']['gait'] == 'retrograde'
+    assert 'bag_recorder' not in nodes
+    assert set(launched_nodes(launch, record='true')) == {'sim_node', 'gait_node',
+                                                          'bag_recorder'}
+
+
+@pytest.mark.parametrize('real_time_factor, lock_step, use_sim_time, lock_step_run, on_clock', [
+    (1.0, 'false', 'false', False, False),
+    (5.0, 'false', 'false', False, True),
+    (0.5, 'false', 'false', False, True),
+    (0.0, 'false', 'false', True, True),
+    (1.0, 'true', 'false', True, True),
+    (1.0, 'false', 'true', False, True),
+])
+def test_the_gait_follows_simulated_time_whenever_sim_node_owns_it(
+        launch, real_time_factor, lock_step, use_sim_time, lock_step_run, on_clock):
+    """sim_node publishes /clock in lock-step and at every real-time factor but 1
+    (sim_node.SimNode.owns_time); then the gait and the recorder must run on it, or the
+    wave's period in simulated time is scaled by the real-time factor.  As fast as possible
+    is lock-step, where the physics does not depend on the machine's speed."""
+    nodes = launched_nodes(launch, real_time_factor=real_time_factor, lock_step=lock_step,
+                           use_sim_time=use_sim_time, record='true')
+    sim, gait, recorder = nodes['sim_node'], nodes['gait_node'], nodes['bag_recorder']
+    assert sim['real_time_factor'] == real_time_factor
+    assert sim['lock_step'] is gait['lock_step'] is lock_step_run
+    assert gait['use_sim_time'] is recorder['use_sim_time'] is on_clock
+    if use_sim_time == 'false':
+        owns_time = sim['lock_step'] or sim['publish_clock'] or sim['real_time_factor'] != 1.0
+        assert gait['use_sim_time'] is owns_time
 
 
 def test_glob_of_setup_finds_the_launch_file():

@@ -1,6 +1,7 @@
 """sim_node and gait_node as real processes talking over DDS on loopback."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,9 +15,10 @@ from multileg_ros.ros import conversions
 from multileg_ros.core.gaits import make_gait
 from multileg_ros.core.model import ChainParameters
 from multileg_ros.core.simulation import simulate
-from ros_helpers import start_console_script, stop
+from ros_helpers import Output, start_console_script, stop
 
 STATE_TOPICS = ['joint_states', 'head_pose', 'head_twist']
+FLOODER = Path(__file__).resolve().parent.parent / 'benchmarks' / 'flooder.py'
 DEEP = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
 
 
@@ -198,52 +200,152 @@ def test_pause_reset_and_sigint(participant, domain_id):
     assert status == 0, log
 
 
-@pytest.mark.parametrize('kind', ['malformed', 'valid'])
-def test_command_flood_keeps_the_step_and_publish_rate(participant, domain_id, kind):
-    """A publisher floods link_forces as fast as it can; the real-time sim keeps >= 95 % of
-    its 100 Hz states and answers its services meanwhile."""
+@pytest.mark.parametrize('kind, flooders', [('malformed', 1), ('out_of_range', 1),
+                                             ('valid', 1), ('malformed', 2)])
+def test_command_flood_keeps_the_step_and_publish_rate(participant, domain_id, kind, flooders):
+    """Other processes flood link_forces as fast as they can; at a listener that does
+    nothing else, the real-time sim's 100 Hz states keep arriving (counted by arrival, not by
+    stamp: a node that stalled and caught up in a burst fails) and ~/pause answers."""
+    import subprocess
+    import sys
     import time
-    from geometry_msgs.msg import TwistStamped
-    sim = start_console_script('sim_node', {'wait_for_subscribers': 1,
-                                            'wait_for_topics': STATE_TOPICS}, domain_id)
+    from multileg_ros.cli.processes import ros_environment
+    sim = start_console_script('sim_node', {}, domain_id)
+    flood_s = 5.0
     try:
-        joints = collect(participant, JointState, 'joint_states')
-        collect(participant, PoseStamped, 'head_pose')
-        collect(participant, TwistStamped, 'head_twist')
-        publisher = participant.node.create_publisher(Float64MultiArray, 'link_forces', 10)
-        participant.spin_until(lambda: len(joints) > 50, 30.0, 'the first states')
-        commands = ([Float64MultiArray(data=[1.0] * 9), Float64MultiArray(data=[math.nan] * 10),
-                     Float64MultiArray(data=[1.0] * 10000), Float64MultiArray(data=[])]
-                    if kind == 'malformed' else [Float64MultiArray(data=[1.1] * 10)])
+        arrivals = []
+        participant.node.create_subscription(
+            JointState, 'joint_states', lambda _: arrivals.append(time.monotonic()),
+            QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+        participant.spin_until(lambda: len(arrivals) > 50, 30.0, 'the first states')
+        flood = [subprocess.Popen([sys.executable, str(FLOODER),
+                                   kind, str(flood_s)], env=ros_environment(domain_id),
+                                  stdout=subprocess.PIPE, text=True)
+                 for _ in range(flooders)]
+        outputs = [Output(process) for process in flood]
+        # The listener keeps taking states while the flooders start: no backlog is counted.
+        participant.spin_until(lambda: all(o.lines for o in outputs), 30.0, 'the flood')
+        start = time.monotonic()
         pause = participant.node.create_client(SetBool, '/sim_node/pause')
-        start_ns = time.time_ns()
-        sent, answered_after, pending = 0, None, None
-        while time.time_ns() - start_ns < 6e9:
-            try:
-                publisher.publish(commands[sent % len(commands)])
-            except Exception:  # a reliable writer the reader cannot keep up with refuses
-                pass
-            sent += 1
-            if sent % 100 == 0:
-                participant.executor.spin_once(timeout_sec=0.0)
-                if pending is None and time.time_ns() - start_ns > 3e9:
-                    pending, asked_ns = pause.call_async(SetBool.Request(data=False)), \
-                        time.time_ns()
-                if pending is not None and pending.done() and answered_after is None:
-                    answered_after = (time.time_ns() - asked_ns) * 1e-9
-        end_ns = time.time_ns()
         participant.spin_for(1.0)
+        asked = time.monotonic()
+        answer = pause.call_async(SetBool.Request(data=False))
+        participant.spin_until(answer.done, 4.0, 'an answer of ~/pause during the flood')
+        answered_after = time.monotonic() - asked
+        participant.spin_until(lambda: all(p.poll() is not None for p in flood), 30.0,
+                               'the flooders to finish')
+        end = time.monotonic()
+        reports = [output.text().split('\n')[1].split() for output in outputs]
     finally:
         status, log = stop(sim)
     assert status == 0, log
-    rate = sent / ((end_ns - start_ns) * 1e-9)
-    assert rate > 5000, f'the flood was only {rate:.0f} commands/s'
-    stamps = [conversions.time_ns_of(m.header.stamp) for m in joints]
-    in_window = sum(start_ns <= s <= end_ns for s in stamps)
-    due = (end_ns - start_ns) / 1e7
-    assert in_window >= 0.95 * due, f'{in_window} of {due:.0f} states at {rate:.0f} commands/s'
-    assert answered_after is not None and answered_after < 2.0
-    assert ('rejected link_forces' in log) == (kind == 'malformed')
+    sent = sum(int(report[1]) for report in reports)
+    rate = sent / flood_s
+    assert rate > 2000, f'the flood was only {rate:.0f} commands/s'
+    window = [t for t in arrivals if start <= t <= end]
+    due = (end - start) / 0.01
+    gaps = np.diff([start] + window + [end])
+    assert len(window) >= 0.95 * due, (f'{len(window)} of {due:.0f} states arrived at '
+                                       f'{rate:.0f} commands/s')
+    assert np.max(gaps) < 0.5, f'states stopped for {np.max(gaps):.2f} s'
+    assert answered_after < 2.0
+    if kind == 'valid':
+        assert 'rejected link_forces' not in log
+    else:
+        reason = 'beyond max_force 2000' if kind == 'out_of_range' else 'rejected'
+        assert 'rejected link_forces command' in log and reason in log, log
+
+
+def test_a_command_beyond_max_force_is_refused_and_the_last_good_one_kept(participant,
+                                                                          domain_id):
+    sim = start_console_script('sim_node', {'publish_rate': 20.0, 'command_timeout': 100.0},
+                               domain_id)
+    try:
+        applied = collect(participant, JointState, 'applied_forces')
+        joints = collect(participant, JointState, 'joint_states')
+        publisher = participant.node.create_publisher(Float64MultiArray, 'link_forces', 10)
+        participant.spin_until(lambda: publisher.get_subscription_count() > 0, 20.0,
+                               'sim_node subscribing')
+        publisher.publish(conversions.forces_msg([1.1] * 10))
+        participant.spin_until(lambda: any(m.effort[0] == 1.1 for m in applied), 10.0,
+                               'the good command applied')
+        publisher.publish(conversions.forces_msg([1.1, 1.1, 1e308] + [1.1] * 7))
+        seen = len(joints)
+        participant.spin_until(lambda: len(joints) >= seen + 20, 10.0,
+                               'joint_states after the refused command')
+    finally:
+        status, log = stop(sim)
+    assert status == 0, log
+    assert 'rejected link_forces command (force on link 3 is 1e+308, beyond max_force 2000)' \
+        in log
+    assert all(max(m.effort) <= 1.1 for m in applied)
+    assert all(math.isfinite(p) for m in joints for p in m.position)
+
+
+def test_lock_step_asks_again_after_a_command_beyond_max_force(participant, domain_id):
+    """The participant plays the gait: it answers the first /clock tick with a refused
+    command; sim_node asks for the same instant again and then takes the good answer."""
+    from rclpy.qos import DurabilityPolicy
+    from rosgraph_msgs.msg import Clock
+    sim = start_console_script('sim_node', {'lock_step': True, 'duration': 0.05}, domain_id)
+    ticks = []
+    try:
+        participant.node.create_subscription(
+            Clock, '/clock', ticks.append,
+            QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        publisher = participant.node.create_publisher(Float64MultiArray, 'link_forces', 10)
+        participant.spin_until(lambda: ticks and publisher.get_subscription_count() > 0, 20.0,
+                               'the first /clock tick')
+        publisher.publish(conversions.forces_msg([3000.0] * 10))
+        participant.spin_until(lambda: len(ticks) >= 2, 10.0, 'the tick asked again')
+        assert conversions.time_ns_of(ticks[1].clock) == conversions.time_ns_of(ticks[0].clock)
+        answered = 0
+        while sim.poll() is None and answered < 100:
+            count = len(ticks)
+            publisher.publish(conversions.forces_msg([1.1] * 10))
+            answered += 1
+            participant.spin_until(lambda: len(ticks) > count or sim.poll() is not None, 10.0,
+                                   'the next tick')
+    finally:
+        status, log = stop(sim)
+    assert status == 0, log
+    assert 'force on link 1 is 3000, beyond max_force 2000' in log
+    assert 'reached duration 0.05 s' in log
+
+
+def test_a_state_that_turns_non_finite_is_reported_once_and_reset_recovers(participant,
+                                                                           domain_id):
+    """A step far too long for a stiff body (RK4 unstable: h c_y = 10^4) makes the state
+    overflow within a few steps of a valid command: the node names the first bad coordinate
+    once, keeps its last finite state and answers ~/reset.  Unforced and unperturbed, the
+    straight body at rest is an exact equilibrium, so after the reset it stays finite."""
+    sim = start_console_script('sim_node', {'integration_step': 0.1, 'publish_rate': 10.0,
+                                            'drag_across': 1e5, 'perturbation': 0.0,
+                                            'command_timeout': 100.0},
+                               domain_id)
+    try:
+        joints = collect(participant, JointState, 'joint_states')
+        publisher = participant.node.create_publisher(Float64MultiArray, 'link_forces', 10)
+        participant.spin_until(lambda: publisher.get_subscription_count() > 0, 20.0,
+                               'sim_node subscribing')
+        publisher.publish(conversions.forces_msg([1.1] * 10))
+        participant.spin_for(5.0)
+        stopped_at = len(joints)
+        participant.spin_for(0.5)
+        assert len(joints) == stopped_at
+        publisher.publish(conversions.forces_msg([0.0] * 10))
+        answer = participant.call(Trigger, '/sim_node/reset', Trigger.Request())
+        assert answer.success
+        participant.spin_until(lambda: len(joints) >= stopped_at + 10, 10.0,
+                               'joint_states after ~/reset')
+    finally:
+        status, log = stop(sim)
+    assert status == 0, log
+    failures = [line for line in log.splitlines() if 'state became non-finite' in line]
+    assert len(failures) == 1, log
+    assert '(first ' in failures[0] and 'call ~/reset' in failures[0]
+    assert all(math.isfinite(p) for m in joints for p in m.position)
 
 
 @pytest.mark.parametrize('script, parameters, message', [
@@ -255,6 +357,9 @@ def test_command_flood_keeps_the_step_and_publish_rate(participant, domain_id, k
     ('sim_node', {'mass': 0.0}, 'mass must be greater than 0'),
     ('gait_node', {'gait': 'tripod'}, "gait must be one of constant, direct, retrograde, got"),
     ('gait_node', {'period': -1.0}, 'period = -1.0 refused'),
+    ('gait_node', {'amplitude': 1500.0, 'offset': -800.0},
+     'amplitude 1500 + |offset| 800 = peak force 2300 exceeds max_force 2000'),
+    ('gait_node', {'gait': 'constant', 'offset': 2500.0}, 'offset must be at most 2000'),
 ])
 def test_bad_start_parameter_gives_one_line(domain_id, script, parameters, message):
     """One line that names the parameter at fault and its value, and no other parameter."""

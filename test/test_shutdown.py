@@ -1,46 +1,24 @@
 """Every node exits 0 on SIGINT and SIGTERM whatever callback is running, logging nothing above
-INFO; the recorder's bag stays whole.  Many rounds, signals at random moments of busy runs."""
+INFO; the recorder's bag stays whole.  Many rounds, signals at random moments of busy runs.
+
+Each round first waits for what it assumes (states arriving, a first message recorded); only
+then does its random delay start.
+"""
 
 import random
 import re
 import signal
 import subprocess
-import threading
 import time
 
 import pytest
 
-from ros_helpers import start_console_script
+from ros_helpers import Output, start_console_script
 
 ROUNDS = 6
 ABOVE_INFO = re.compile(r'\[(WARN|ERROR|FATAL)\]|Traceback|terminate called|Aborted|'
                         r'KeyboardInterrupt|error_already_set')
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
-
-
-class Output:
-    """Collects a process's output in a thread; can wait for a line."""
-
-    def __init__(self, process):
-        self.lines = []
-        self.thread = threading.Thread(target=self._read, args=(process,), daemon=True)
-        self.thread.start()
-
-    def _read(self, process):
-        for line in process.stdout:
-            self.lines.append(line)
-
-    def wait_for(self, text, timeout=30.0):
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if any(text in line for line in self.lines):
-                return
-            time.sleep(0.02)
-        pytest.fail(f'no {text!r} within {timeout} s:\n' + ''.join(self.lines))
-
-    def text(self):
-        self.thread.join(10.0)
-        return ''.join(self.lines)
 
 
 def interrupt_and_check(processes, signal_number, outputs):
@@ -66,33 +44,45 @@ def rounds():
 FAST_SIM = {'integration_step': 0.001, 'publish_rate': 1000.0}
 
 
+def wait_for_states(participant, count=2, timeout=60.0):
+    """Block until ``count`` joint_states published after this call have arrived."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+    arrived = []
+    subscription = participant.node.create_subscription(
+        JointState, 'joint_states', arrived.append,
+        QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    participant.spin_until(lambda: len(arrived) >= count, timeout, f'{count} joint_states')
+    participant.node.destroy_subscription(subscription)
+
+
 @pytest.mark.parametrize('signal_number, delay', rounds())
-def test_sim_node_publishing_at_1khz(domain_id, signal_number, delay):
+def test_sim_node_publishing_at_1khz(participant, domain_id, signal_number, delay):
     sim = start_console_script('sim_node', FAST_SIM, domain_id)
     output = Output(sim)
-    output.wait_for('simulating N=10')
+    wait_for_states(participant)
     time.sleep(delay)
     interrupt_and_check([sim], signal_number, [output])
 
 
 @pytest.mark.parametrize('signal_number, delay', rounds())
-def test_lock_step_in_two_processes_and_in_one(domain_id, signal_number, delay):
+def test_lock_step_in_two_processes_and_in_one(participant, domain_id, signal_number, delay):
     sim = start_console_script('sim_node', {'lock_step': True}, domain_id)
     gait = start_console_script('gait_node', {'lock_step': True, 'gait': 'direct'}, domain_id)
     outputs = [Output(sim), Output(gait)]
-    outputs[0].wait_for('simulating N=10')
-    time.sleep(0.5 + delay)
+    wait_for_states(participant, count=20)
+    time.sleep(delay)
     interrupt_and_check([sim, gait], signal_number, outputs)
 
 
 @pytest.mark.parametrize('signal_number, delay', rounds())
-def test_walk_in_lock_step(domain_id, tmp_path, signal_number, delay):
+def test_walk_in_lock_step(participant, domain_id, tmp_path, signal_number, delay):
     params = tmp_path / 'walk.yaml'
     params.write_text('sim_node:\n  ros__parameters:\n    lock_step: true\n'
                       'gait_node:\n  ros__parameters:\n    lock_step: true\n')
     walk = start_console_script('walk', {}, domain_id, ['--params-file', str(params)])
     output = Output(walk)
-    output.wait_for('constant gait for 10 links')
+    wait_for_states(participant, count=20)
     time.sleep(delay)
     interrupt_and_check([walk], signal_number, [output])
 
@@ -104,8 +94,8 @@ def test_recorder_keeps_a_whole_bag(domain_id, tmp_path, signal_number, delay):
     recorder = start_console_script('bag_recorder', {'output': str(tmp_path / 'bag')},
                                     domain_id)
     outputs = [Output(recorder), Output(sim)]
-    outputs[0].wait_for('recording')
-    time.sleep(0.5 + delay)
+    outputs[0].wait_for('first message recorded on /joint_states')
+    time.sleep(delay)
     interrupt_and_check([recorder], signal_number, outputs[:1])
     interrupt_and_check([sim], signal.SIGINT, outputs[1:])
     run = read_run(tmp_path / 'bag')

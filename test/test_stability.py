@@ -175,3 +175,74 @@ def test_bad_study_input_gives_one_line_and_no_output(tmp_path, args, message):
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0], result.stderr
     assert not (tmp_path / 'out').exists()
+
+
+# The retrograde wave's stable window of phase lags at the paper's body, and a narrower one
+# at k = 0.993: the window closes a little below it.  Roots as found with a bracket.
+PAPER_WINDOW = (-0.48208579, -0.34461686)
+NARROW_K = 0.993
+
+
+@pytest.mark.parametrize('bracket', [['--bracket', '-0.45,-0.30'], ['--bracket=-0.45,-0.30'],
+                                     ['--bracket', '-0.30,-0.45']])
+def test_a_negative_bracket_is_read_in_every_spelling(bracket):
+    result = multileg('critical', '--gait', 'retrograde', '--param', 'phase_lag', *bracket)
+    assert result.returncode == 0, result.stderr
+    assert f'phase_lag = {PAPER_WINDOW[1]:.8g}' in result.stdout
+
+
+def test_option_values_may_start_with_a_minus_sign_in_every_command(tmp_path):
+    result = multileg('sweep', '--axis', 'phase_lag=-0.7,-0.6', '--t-end', '6', '--out',
+                      tmp_path / 'sweep', '--set', 'offset=1.1', '--gait', 'retrograde')
+    assert result.returncode == 0, result.stderr
+    result = multileg('simulate', '--gait', 'direct', '--offset', '-0.5', '--t-end', '1',
+                      '--out', tmp_path / 'sim')
+    assert result.returncode == 0, result.stderr
+
+
+def test_the_scan_grid_finds_every_window_as_wide_as_its_stated_resolution():
+    """Both ends of any window of the stated width are bracketed, wherever it lies."""
+    rng = np.random.default_rng(3)
+    for name, start, width_of in (('phase_lag', 0.0, lambda low, high: 0.02),
+                                  ('spring_stiffness', 1.0,
+                                   lambda low, high: 0.02 * (high - low))):
+        scan = stability.default_scan(name, start)
+        low, high = scan.values[0], scan.values[-1]
+        width = width_of(low, high)
+        for left in rng.uniform(low, high - width, 300):
+            window = (left, left + width)
+            exponents = [-1.0 if window[0] < v < window[1] else 1.0 for v in scan.values]
+            brackets = stability.sign_changes(scan.values, exponents)
+            assert len(brackets) == 2, (name, window)
+            assert brackets[0][0] <= window[0] <= brackets[0][1]
+            assert brackets[1][0] <= window[1] <= brackets[1][1]
+
+
+def test_critical_without_a_bracket_reports_both_ends_of_a_narrow_stable_window():
+    """At k = 0.993 the retrograde wave is stable only for lags in a window a third as wide
+    as the paper's (the old 25-value scan, 0.26 rad apart, found no crossing at all)."""
+    results, scan = stability.critical_values('retrograde', 'phase_lag',
+                                              fixed={'spring_stiffness': NARROW_K})
+    assert '0.0199 rad apart' in scan.resolution
+    assert len(results) == 2
+    (low, high) = (result.critical_value for result in results)
+    assert 0.02 < high - low < 0.5 * (PAPER_WINDOW[1] - PAPER_WINDOW[0])
+    assert [result.stable_above for result in results] == [True, False]
+    assert all('Neimark-Sacker' in result.type for result in results)
+    # Independently: the exponent at full resolution is negative inside, positive just outside.
+    inside, below, above = leading_floquet([
+        {'spring_stiffness': NARROW_K, 'phase_lag': v}
+        for v in (0.5 * (low + high), low - 0.005, high + 0.005)], 'retrograde')
+    assert inside[0] < 0.0 < below[0] and above[0] > 0.0
+    for result in results:
+        with_bracket = critical_value('retrograde', 'phase_lag', result.bracket,
+                                      {'spring_stiffness': NARROW_K})
+        assert with_bracket.critical_value == pytest.approx(result.critical_value, abs=1e-9)
+
+
+def test_critical_command_without_a_bracket_prints_both_ends_of_the_paper_window():
+    result = multileg('critical', '--gait', 'retrograde', '--param', 'phase_lag')
+    assert result.returncode == 0, result.stderr
+    assert '2 crossing(s)' in result.stdout and '0.0199 rad apart' in result.stdout
+    for value, side in zip(PAPER_WINDOW, ('above', 'below')):
+        assert f'phase_lag = {value:.8g}: the straight walk is stable {side} it' in result.stdout

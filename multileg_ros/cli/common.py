@@ -11,6 +11,7 @@ import json
 import math
 import os
 from pathlib import Path
+import re
 import sys
 import time
 
@@ -25,9 +26,28 @@ class UsageError(Exception):
     """A bad argument or input: reported as one line, exit status 2."""
 
 
+NEGATIVE_VALUE = re.compile(r'^-[0-9.]')
+
+
 class Parser(argparse.ArgumentParser):
+    """argparse, with errors as :class:`UsageError` and option values that may start with a
+    minus sign: ``--bracket -0.45,-0.30`` reads as ``--bracket=-0.45,-0.30`` (argparse alone
+    takes ``-0.45,-0.30`` for an option, since it is no plain negative number)."""
+
     def error(self, message):
         raise UsageError(message)
+
+    def parse_known_args(self, args=None, namespace=None):
+        args = list(sys.argv[1:] if args is None else args)
+        takes_value = {option for action in self._actions if action.nargs is None
+                       and action.option_strings for option in action.option_strings}
+        joined = []
+        for arg in args:
+            if (joined and joined[-1] in takes_value and NEGATIVE_VALUE.match(arg)):
+                joined[-1] = f'{joined[-1]}={arg}'
+            else:
+                joined.append(arg)
+        return super().parse_known_args(joined, namespace)
 
 
 def positive_float(text):

@@ -95,27 +95,46 @@ def _bracket(text):
 
 
 def cmd_critical(args):
-    from multileg_ros.core.stability import critical_value
+    from multileg_ros.core.stability import critical_values, critical_value
+    from multileg_ros.core.study_parameters import canonical, default_value
     started = time.monotonic()
-    result = _study_inputs(lambda: critical_value(args.gait, args.param, _bracket(args.bracket),
-                                                  parse_settings(args.set), args.steps))
+    fixed = _study_inputs(lambda: parse_settings(args.set))
+    if args.bracket is not None:
+        results = [_study_inputs(lambda: critical_value(args.gait, args.param,
+                                                        _bracket(args.bracket), fixed,
+                                                        args.steps))]
+        print(f'{args.gait} gait, {results[0].parameter} in the given bracket:')
+    else:
+        results, scan = _study_inputs(lambda: critical_values(args.gait, args.param, fixed,
+                                                              args.steps))
+        print(f'{args.gait} gait, {results[0].parameter} scanned over {scan.resolution}: '
+              f'{len(results)} crossing(s)')
+    for result in results:
+        _print_critical(result)
+    print(f'critical: done in {time.monotonic() - started:.1f} s', file=sys.stderr)
+    if args.json:
+        start = default_value(args.gait, canonical(args.param))
+        nearest = min(results, key=lambda result: abs(result.critical_value - start))
+        write_json(args.json, {**nearest.as_dict(),
+                               'roots': [result.as_dict() for result in results]})
+    return 0
+
+
+def _print_critical(result):
     mode = result.mode
-    print(f'{result.gait} gait: the straight walk turns unstable at {result.parameter} = '
-          f'{result.critical_value:.8g}')
-    print(f'  bracket {result.bracket[0]:.6g} ... {result.bracket[1]:.6g} (leading exponent '
+    side = 'above' if result.stable_above else 'below'
+    print(f'  {result.parameter} = {result.critical_value:.8g}: the straight walk is stable '
+          f'{side} it')
+    print(f'    bracket {result.bracket[0]:.6g} ... {result.bracket[1]:.6g} (leading exponent '
           f'{result.exponents_at_bracket[0]:+.4g} ... {result.exponents_at_bracket[1]:+.4g})')
-    print(f'  critical multiplier |mu| = {result.multiplier_abs:.9f}, angle '
+    print(f'    critical multiplier |mu| = {result.multiplier_abs:.9f}, angle '
           f'{result.multiplier_angle:.5f} rad: {result.type}')
     wavelength = ('' if mode.wavelength_links is None
                   else f', wavelength {mode.wavelength_links:.3g} links')
-    print(f'  critical mode: {mode.direction}{wavelength}, {result.frequency:.4g} cycles per '
+    print(f'    critical mode: {mode.direction}{wavelength}, {result.frequency:.4g} cycles per '
           'unit time')
-    print('  joint amplitude ' + ' '.join(f'{a:.2f}' for a in mode.amplitude))
-    print('  joint phase     ' + ' '.join(f'{p:+.2f}' for p in mode.phase))
-    print(f'critical: done in {time.monotonic() - started:.1f} s', file=sys.stderr)
-    if args.json:
-        write_json(args.json, result.as_dict())
-    return 0
+    print('    joint amplitude ' + ' '.join(f'{a:.2f}' for a in mode.amplitude))
+    print('    joint phase     ' + ' '.join(f'{p:+.2f}' for p in mode.phase))
 
 
 def cmd_stability_map(args):
@@ -269,7 +288,14 @@ def register(commands):
     critical = study_command(commands, 'critical', 'where the straight walk turns unstable')
     critical.add_argument('--param', required=True, help='the parameter: ' + STUDY_HELP)
     critical.add_argument('--bracket', metavar='LO,HI',
-                          help='where to look (default: expand from the paper\'s value)')
+                          help='refine the one crossing between LO and HI (either order, '
+                               'negative values allowed). Default: scan and report every '
+                               'crossing: phase_lag over -pi ... pi at most 0.02 rad apart '
+                               '(finds every stable or unstable window at least 0.02 rad '
+                               'wide); '
+                               "other parameters from 1/16 to 16 times the paper's value, "
+                               'neighbours at most 2 %% apart (finds every window wider than '
+                               '2 %% of its upper end)')
     critical.add_argument('--steps', type=whole_number(4), default=600,
                           help='RK4 steps per forcing period')
     critical.add_argument('--json', help='write the result to this file')

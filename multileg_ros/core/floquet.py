@@ -126,12 +126,13 @@ def symmetry_generators(state, params):
     return np.stack((x_shift, y_shift, rotation), axis=1)
 
 
-def flow_batch(params, gait_list, states, steps):
+def flow_batch(params, gait_list, states, steps, non_finite='raise'):
     """Integrate body b of ``states`` over one period of ``gait_list[b]`` (``steps`` RK4 steps).
 
     ``params`` is one body for all, or a list with one per state (of the same N).  Each body
     gets its own step ``period_b / steps``; the forces follow each gait at the RK4 stage
-    times.  The bodies run in parallel in compiled code.
+    times.  The bodies run in parallel in compiled code.  A body whose state turns non-finite
+    raises ``RuntimeError``, or with ``non_finite='nan'`` ends as NaN.
 
     Returns
     -------
@@ -144,14 +145,16 @@ def flow_batch(params, gait_list, states, steps):
     out = np.empty((2,) + states.shape)
     failed = np.empty(len(states), dtype=np.int64)
     integrators.rk4_batch(states, waves, waves[:, 2] / steps, steps, 0, physical, out, failed)
-    if np.any(failed >= 0):
+    if non_finite == 'nan':
+        out[1][failed >= 0] = np.nan
+    elif np.any(failed >= 0):
         raise RuntimeError(f'the flow of body {np.flatnonzero(failed >= 0)[0]} became '
                            'non-finite within one period')
     return out[1]
 
 
 def monodromies(params, gait_list, states0, steps=DEFAULT_STEPS_PER_PERIOD,
-                epsilon=DIFFERENCE_STEP):
+                epsilon=DIFFERENCE_STEP, non_finite='raise'):
     """Jacobians of the one-period flow maps at ``states0[g]`` under ``gait_list[g]``.
 
     Central differences; every perturbed body of every gait is integrated in one batch.
@@ -172,7 +175,8 @@ def monodromies(params, gait_list, states0, steps=DEFAULT_STEPS_PER_PERIOD,
     group = 2 * size + 1
     if isinstance(params, (list, tuple)):
         params = [p for p in params for _ in range(group)]
-    end = flow_batch(params, [g for g in gait_list for _ in range(group)], batch, steps)
+    end = flow_batch(params, [g for g in gait_list for _ in range(group)], batch, steps,
+                     non_finite)
     end = end.reshape(len(states0), group, size)
     matrices = np.swapaxes(end[:, 1:size + 1] - end[:, size + 1:], 1, 2) / (2.0 * epsilon)
     return matrices, end[:, 0]
@@ -223,10 +227,12 @@ def leading_mode(matrix, state, params, key=np.abs):
     return value, vector
 
 
-def leading_modes(params, gait_list, steps=DEFAULT_STEPS_PER_PERIOD):
+def leading_modes(params, gait_list, steps=DEFAULT_STEPS_PER_PERIOD, non_finite='raise'):
     """Leading Floquet exponent, multiplier and mode of each gait's straight walk, batched.
 
-    ``params`` is one body for all gaits or a list with one per gait (of the same N).
+    ``params`` is one body for all gaits or a list with one per gait (of the same N).  With
+    ``non_finite='nan'`` a walk whose flow turns non-finite (a step too long for a stiff body)
+    gets a NaN exponent, multiplier and mode instead of an error.
 
     Returns
     -------
@@ -235,9 +241,12 @@ def leading_modes(params, gait_list, steps=DEFAULT_STEPS_PER_PERIOD):
     """
     bodies = params if isinstance(params, (list, tuple)) else [params] * len(gait_list)
     states0 = np.stack([periodic_straight_walk(b, g) for b, g in zip(bodies, gait_list)])
-    matrices, _ = monodromies(params, gait_list, states0, steps)
+    matrices, _ = monodromies(params, gait_list, states0, steps, non_finite=non_finite)
     results = []
     for body, gait, state, matrix in zip(bodies, gait_list, states0, matrices):
+        if not np.all(np.isfinite(matrix)):
+            results.append((math.nan, complex(math.nan, math.nan), np.full(state.size, np.nan)))
+            continue
         multiplier, vector = leading_mode(matrix, state, body)
         results.append((float(np.log(abs(multiplier)) / gait.period), multiplier, vector))
     return results

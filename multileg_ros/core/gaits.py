@@ -12,7 +12,7 @@ import numpy as np
 
 from multileg_ros.core.model import finite_float
 
-__all__ = ['GAIT_NAMES', 'WaveGait', 'make_gait', 'wave_array']
+__all__ = ['GAIT_NAMES', 'MAX_FORCE', 'WaveGait', 'make_gait', 'wave_array']
 
 GAIT_NAMES = ('constant', 'direct', 'retrograde')
 
@@ -20,6 +20,9 @@ PAPER_AMPLITUDE = 1.1
 PAPER_OFFSET = 1.1
 PAPER_PERIOD = 6.0
 PAPER_PHASE_LAG = 2.0 * math.pi / 10.0
+# The largest force on one link that sim_node accepts by default (its max_force), and so the
+# bound of gait_node's amplitude and offset: 900 times the paper's peak force of 2.2.
+MAX_FORCE = 2000.0
 
 
 def wave_array(gait_list):
@@ -84,6 +87,11 @@ class WaveGait:
         phase = 2.0 * math.pi * np.asarray(time, dtype=float)[..., None] / self.period
         return (self.amplitude * np.sin(phase + np.arange(1, n_links + 1) * self.phase_lag)
                 + self.offset)
+
+    @property
+    def peak_force(self):
+        """The largest force on any link at any time, ``amplitude + |offset|``."""
+        return self.amplitude + abs(self.offset)
 
     def with_values(self, **changes):
         """A copy with some fields changed (validated again)."""

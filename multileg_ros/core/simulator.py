@@ -9,20 +9,29 @@ import math
 import numpy as np
 
 from multileg_ros.core import integrators, model
-from multileg_ros.core.kernel import new_workspace
+from multileg_ros.core.kernel import first_non_finite, new_workspace
 from multileg_ros.core.simulation import (PAPER_INITIAL_ANGLE, initial_state, require_positive,
                                           split_state)
 
-__all__ = ['ChainSimulator', 'validate_forces']
+__all__ = ['ChainSimulator', 'coordinate_name', 'validate_forces']
 
 
-def validate_forces(values, n_links):
+def validate_forces(values, n_links, max_force=math.inf):
     """A force command as a float array of length ``n_links``.
+
+    Parameters
+    ----------
+    values : array_like
+        Force along each link, head first.
+    n_links : int
+    max_force : float
+        The largest ``|force|`` accepted on any link.
 
     Raises
     ------
     ValueError
-        Naming the problem: wrong length, or which entry is not finite.
+        Naming the problem: wrong length, which entry is not finite, or which link's force
+        is beyond ``max_force``.
     """
     forces = np.asarray(values, dtype=float).reshape(-1)
     if forces.size != n_links:
@@ -30,7 +39,19 @@ def validate_forces(values, n_links):
     bad = np.flatnonzero(~np.isfinite(forces))
     if bad.size:
         raise ValueError(f'force {bad[0] + 1} of {n_links} is {forces[bad[0]]}')
+    beyond = np.flatnonzero(np.abs(forces) > max_force)
+    if beyond.size:
+        raise ValueError(f'force on link {beyond[0] + 1} is {forces[beyond[0]]:g}, beyond '
+                         f'max_force {max_force:g}')
     return forces
+
+
+def coordinate_name(index, n_links):
+    """The name of entry ``index`` of a state ``[q, q_dot]``, ``q = [x_h, y_h, theta_1 ...]``."""
+    n_coordinates = n_links + 2
+    names = ['x_h', 'y_h'] + [f'theta_{i}' for i in range(1, n_links + 1)]
+    name = names[index % n_coordinates]
+    return name if index < n_coordinates else f'd{name}/dt'
 
 
 class ChainSimulator:
@@ -102,6 +123,13 @@ class ChainSimulator:
         self.step_index += done
         self.failed = done < n_steps
         return not self.failed
+
+    def failed_coordinate(self):
+        """Name of the first coordinate that the failed step made non-finite, or ``None``."""
+        if not self.failed:
+            return None
+        index = first_non_finite(self._spare)
+        return coordinate_name(index, self.params.n_links) if index >= 0 else None
 
     @property
     def q(self):

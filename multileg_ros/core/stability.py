@@ -26,15 +26,20 @@ from multileg_ros.core.simulation import (initial_state, integrate_waves, pertur
 from multileg_ros.core.study_parameters import canonical, default_value, study_point
 
 __all__ = ['CriticalMode', 'CriticalResult', 'leading_floquet', 'require_continuous',
-           'critical_value',
+           'critical_value', 'critical_values', 'default_scan', 'Scan', 'sign_changes',
            'trace_boundary', 'continuation', 'Branch', 'DEFAULT_STEPS']
 
 DEFAULT_STEPS = 600
 ROOT_RTOL = 1e-9
 SETTLED_TOLERANCE = 0.02
 ANGLE_TOLERANCE = 1e-3
-EXPANSION_FACTOR = 2.0
-EXPANSION_STEPS = 8
+# The scan of critical_values: phase_lag values at most 0.02 rad apart; other parameters
+# log-spaced over start / 16 ... start * 16, neighbours at most 2 % apart; the grid's exponents
+# at 300 RK4 steps per period (within 1e-6 of 600), the roots refined at DEFAULT_STEPS.
+PHASE_LAG_SCAN_STEP = 0.02
+SCAN_SPAN = 16.0
+SCAN_RATIO = 1.02
+SCAN_STEPS = 300
 
 
 @dataclass
@@ -61,7 +66,9 @@ class CriticalMode:
 
 @dataclass
 class CriticalResult:
-    """Result of :func:`critical_value`."""
+    """Result of :func:`critical_value`: the root, its multiplier, type and mode, the
+    bracket it was refined in, and ``stable_above``, whether the straight walk is stable just
+    above the root (one end of a stable window or the other)."""
 
     gait: str
     parameter: str
@@ -74,12 +81,13 @@ class CriticalResult:
     exponents_at_bracket: tuple
     fixed: dict = field(default_factory=dict)
     frequency: float = None
+    stable_above: bool = None
 
     def as_dict(self):
         return asdict(self)
 
 
-def leading_floquet(points, gait_name, steps=DEFAULT_STEPS):
+def leading_floquet(points, gait_name, steps=DEFAULT_STEPS, non_finite='raise'):
     """Leading Floquet exponent, multiplier and mode at many study points, batched.
 
     Parameters
@@ -89,6 +97,9 @@ def leading_floquet(points, gait_name, steps=DEFAULT_STEPS):
     gait_name : str
     steps : int
         RK4 steps per forcing period.
+    non_finite : {'raise', 'nan'}
+        What a point whose flow turns non-finite gives (see
+        :func:`multileg_ros.core.floquet.leading_modes`).
 
     Returns
     -------
@@ -101,7 +112,7 @@ def leading_floquet(points, gait_name, steps=DEFAULT_STEPS):
         by_size.setdefault(body.n_links, []).append(index)
     for indices in by_size.values():
         modes = floquet.leading_modes([built[i][0] for i in indices],
-                                      [built[i][1] for i in indices], steps)
+                                      [built[i][1] for i in indices], steps, non_finite)
         for i, mode in zip(indices, modes):
             results[i] = mode
     return results
@@ -171,30 +182,55 @@ def _floquet_function(gait_name, name, fixed, steps):
     return at
 
 
-def _find_bracket(exponent, name, start):
-    """The nearest sign change of the exponent around ``start``, expanding geometrically
-    (phase_lag: a scan of -pi ... pi)."""
+@dataclass(frozen=True)
+class Scan:
+    """The values at which :func:`critical_values` looks for sign changes of the exponent.
+
+    Attributes
+    ----------
+    values : numpy.ndarray
+        Increasing values of the parameter.
+    resolution : str
+        What the grid guarantees to find, in words (printed by ``multileg critical``).
+    """
+
+    values: np.ndarray
+    resolution: str
+
+
+def default_scan(name, start):
+    """The scan of ``name`` when no bracket is given.
+
+    ``phase_lag``: -pi ... pi, neighbours at most :data:`PHASE_LAG_SCAN_STEP` rad apart, so
+    that every stable or unstable window at least that wide holds a grid value and both of its
+    ends are bracketed.  Any other parameter: ``start / SCAN_SPAN ... start * SCAN_SPAN``,
+    log-spaced with neighbours at most :data:`SCAN_RATIO` apart, so every window wider than
+    2 % of its upper end (and so every window wider than 2 % of the range) is found.
+
+    Raises
+    ------
+    ValueError
+        For a parameter whose default is not positive (a log scan needs a positive start).
+    """
     if name == 'phase_lag':
-        grid = np.linspace(-math.pi, math.pi, 25)
-        signs = np.sign([exponent(v) for v in grid])
-        changes = [i for i in range(len(grid) - 1) if signs[i] * signs[i + 1] <= 0]
-        if changes:
-            best = min(changes, key=lambda i: abs(0.5 * (grid[i] + grid[i + 1]) - start))
-            return float(grid[best]), float(grid[best + 1])
-        raise ValueError(f'no crossing of the leading exponent for phase_lag in -pi ... pi '
-                         f'({exponent(grid[0]):+.4g} at -pi, {exponent(grid[-1]):+.4g} at pi)')
+        count = math.ceil(2.0 * math.pi / PHASE_LAG_SCAN_STEP) + 1
+        return Scan(np.linspace(-math.pi, math.pi, count),
+                    f'-pi ... pi in {count} values, {2.0 * math.pi / (count - 1):.4f} rad apart')
     if not start > 0.0:
         raise ValueError(f'give --bracket for {name} (its default {start:g} is not positive)')
-    here = exponent(start)
-    low = high = start
-    for _ in range(EXPANSION_STEPS):
-        low, high = low / EXPANSION_FACTOR, high * EXPANSION_FACTOR
-        for a, b in ((low, low * EXPANSION_FACTOR), (high / EXPANSION_FACTOR, high)):
-            if exponent(a) * exponent(b) <= 0.0:
-                return a, b
-    raise ValueError(f'no crossing of the leading exponent for {name} in {low:.4g} ... '
-                     f'{high:.4g} ({exponent(low):+.4g} at {low:.4g}, {here:+.4g} at {start:g}, '
-                     f'{exponent(high):+.4g} at {high:.4g}); give --bracket')
+    low, high = start / SCAN_SPAN, start * SCAN_SPAN
+    count = math.ceil(math.log(high / low) / math.log(SCAN_RATIO)) + 1
+    return Scan(np.geomspace(low, high, count),
+                f'{low:.4g} ... {high:.4g} in {count} log-spaced values, each at most '
+                f'{100.0 * (SCAN_RATIO - 1.0):.0f} % above the one before')
+
+
+def sign_changes(values, exponents):
+    """Brackets ``(low, high)`` of neighbouring values between which the exponent changes
+    sign (a zero counts as a change on its side)."""
+    signs = np.sign(exponents)
+    return [(float(values[i]), float(values[i + 1])) for i in range(len(values) - 1)
+            if signs[i] * signs[i + 1] <= 0.0 and signs[i + 1] != 0.0]
 
 
 def _check_fixed(name, fixed):
@@ -202,6 +238,76 @@ def _check_fixed(name, fixed):
     if name in fixed:
         raise ValueError(f'{name} is the parameter searched; it cannot be set too')
     return fixed
+
+
+def critical_values(gait_name, name, fixed=None, steps=DEFAULT_STEPS, scan=None,
+                    scan_steps=SCAN_STEPS):
+    """Every value of ``name`` where the leading exponent crosses zero, found by a scan.
+
+    Parameters
+    ----------
+    gait_name, name, fixed, steps
+        As for :func:`critical_value`.
+    scan : Scan, optional
+        Where to look (default: :func:`default_scan`).
+    scan_steps : int
+        RK4 steps per forcing period on the scan's grid (it only brackets the roots; each
+        root is then refined at ``steps``).
+
+    Returns
+    -------
+    (list of CriticalResult, Scan)
+        The roots in increasing order, each with its own type and mode; a sign change of the
+        grid that the exponent at ``steps`` does not confirm is dropped.
+
+    Raises
+    ------
+    ValueError
+        For a bad parameter or value, or when the scan finds no crossing (with the range).
+    """
+    name = require_continuous(canonical(name))
+    fixed = _check_fixed(name, fixed)
+    study_point(gait_name, fixed)
+    if scan is None:
+        scan = default_scan(name, default_value(gait_name, name))
+    grid = [{**fixed, name: float(value)} for value in scan.values]
+    # At the scan's coarser step a stiff end of the range may blow up: NaN, no bracket there.
+    floquet_grid = leading_floquet(grid, gait_name, scan_steps, non_finite='nan')
+    exponents = [exponent for exponent, _, _ in floquet_grid]
+    brackets = sign_changes(scan.values, exponents)
+    if not brackets:
+        raise ValueError(f'no crossing of the leading exponent for {name} in the scan of '
+                         f'{scan.resolution} (from {exponents[0]:+.4g} to {exponents[-1]:+.4g});'
+                         ' give --bracket where you expect one')
+    unresolved = int(np.sum(~np.isfinite(exponents)))
+    if unresolved:
+        scan = Scan(scan.values, f'{scan.resolution} ({unresolved} too stiff for '
+                                 f'{scan_steps} steps per period, skipped)')
+    floquet_at = _floquet_function(gait_name, name, fixed, steps)
+    results = []
+    for low, high in brackets:
+        confirmed = _confirm_bracket(floquet_at, scan.values, low, high)
+        if confirmed is not None:
+            results.append(_critical_result(gait_name, name, fixed, floquet_at, *confirmed))
+    if not results:
+        raise ValueError(f'the scan of {name} over {scan.resolution} saw crossings at '
+                         f'{", ".join(f"{low:.4g}" for low, _ in brackets)} that the '
+                         f'refinement at {steps} steps per period does not confirm')
+    return results, scan
+
+
+def _confirm_bracket(floquet_at, values, low, high):
+    """The scan's bracket, widened by up to three grid steps on each side until the exponent
+    at the refinement's resolution changes sign in it too (a root within round-off of a grid
+    value may sit on either side of it at the two resolutions), or ``None`` when it does not:
+    a crossing that only the coarser grid sees."""
+    index = int(np.searchsorted(values, low))
+    for widen in range(4):
+        a = float(values[max(index - widen, 0)])
+        b = float(values[min(index + 1 + widen, len(values) - 1)])
+        if floquet_at(a)[0] * floquet_at(b)[0] <= 0.0:
+            return a, b
+    return None
 
 
 def critical_value(gait_name, name, bracket=None, fixed=None, steps=DEFAULT_STEPS):
@@ -213,8 +319,8 @@ def critical_value(gait_name, name, bracket=None, fixed=None, steps=DEFAULT_STEP
     name : str
         A study parameter other than ``n_links`` (or an alias).
     bracket : (float, float), optional
-        Where to look; the exponent must change sign between its ends.  Default: expand
-        geometrically from the paper's value until it does.
+        Where to look, in either order; the exponent must change sign between its ends.
+        Default: the root of :func:`critical_values` nearest the paper's value.
     fixed : dict, optional
         Values of the other parameters (defaults: the paper's).
     steps : int
@@ -230,25 +336,30 @@ def critical_value(gait_name, name, bracket=None, fixed=None, steps=DEFAULT_STEP
     ValueError
         For a bad parameter, bracket or value, or no crossing (with the exponents seen).
     """
+    if bracket is None:
+        results, _ = critical_values(gait_name, name, fixed, steps)
+        start = default_value(gait_name, canonical(name))
+        return min(results, key=lambda result: abs(result.critical_value - start))
     name = require_continuous(canonical(name))
     fixed = _check_fixed(name, fixed)
     study_point(gait_name, fixed)
     floquet_at = _floquet_function(gait_name, name, fixed, steps)
+    low, high = sorted(float(v) for v in bracket)
+    if not (math.isfinite(low) and math.isfinite(high) and low < high):
+        raise ValueError(f'--bracket {low:g},{high:g}: need two different finite values')
+    for value in (low, high):
+        study_point(gait_name, {**fixed, name: value})
+    f_low, f_high = floquet_at(low)[0], floquet_at(high)[0]
+    if f_low * f_high > 0.0:
+        raise ValueError(f'no crossing of the leading exponent for {name} in [{low:g}, '
+                         f'{high:g}]: {f_low:+.4g} at {low:g}, {f_high:+.4g} at {high:g}')
+    return _critical_result(gait_name, name, fixed, floquet_at, low, high)
 
+
+def _critical_result(gait_name, name, fixed, floquet_at, low, high):
+    """Refine the root of the exponent in ``[low, high]`` and classify it."""
     def exponent(value):
         return floquet_at(value)[0]
-    if bracket is None:
-        low, high = _find_bracket(exponent, name, default_value(gait_name, name))
-    else:
-        low, high = (float(v) for v in bracket)
-        if not (math.isfinite(low) and math.isfinite(high) and low < high):
-            raise ValueError(f'--bracket {low:g},{high:g}: need finite LO < HI')
-        for value in (low, high):
-            study_point(gait_name, {**fixed, name: value})
-        if exponent(low) * exponent(high) > 0.0:
-            raise ValueError(f'no crossing of the leading exponent for {name} in [{low:g}, '
-                             f'{high:g}]: {exponent(low):+.4g} at {low:g}, '
-                             f'{exponent(high):+.4g} at {high:g}')
     root = brentq(exponent, low, high, xtol=1e-14, rtol=ROOT_RTOL)
     body, gait = study_point(gait_name, {**fixed, name: root})
     _, multiplier, vector = floquet_at(root)
@@ -269,7 +380,8 @@ def critical_value(gait_name, name, bracket=None, fixed=None, steps=DEFAULT_STEP
                 'the unit circle)')
     mode, frequency = observed_mode(body, gait, vector, standing=not oscillating)
     return CriticalResult(gait_name, name, float(root), kind, float(abs(multiplier)), angle,
-                          mode, (low, high), (exponent(low), exponent(high)), fixed, frequency)
+                          mode, (low, high), (exponent(low), exponent(high)), fixed, frequency,
+                          stable_above=bool(exponent(high) < 0.0))
 
 
 def trace_boundary(gait_name, x_name, y_name, rows, fixed=None, steps=DEFAULT_STEPS,

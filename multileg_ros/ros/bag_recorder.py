@@ -91,6 +91,7 @@ class BagRecorder(Node):
             self.writer.set_custom_data(LABEL_KEY, values['label'])
         self.counts = {}
         self.connections = {}
+        self.subscriptions_by_topic = {}
         self.waiting = [self.resolve_topic_name(topic) for topic in values['topics']]
         self.discovery_timer = self.create_timer(0.1, self._discover, clock=STEADY_CLOCK)
         self.get_logger().info(f'recording {", ".join(self.waiting)} to {self.path}')
@@ -114,13 +115,21 @@ class BagRecorder(Node):
         def write(raw, topic=topic, connection=connection):
             self.writer.write(connection, self.get_clock().now().nanoseconds, raw)
             self.counts[topic] += 1
+            if self.counts[topic] == 1:
+                self.get_logger().info(f'first message recorded on {topic}')
 
-        self.create_subscription(message_class(type_name), topic, write,
-                                 _matching_qos(publishers), raw=True)
+        self.subscriptions_by_topic[topic] = self.create_subscription(
+            message_class(type_name), topic, write, _matching_qos(publishers), raw=True)
         self.waiting.remove(topic)
 
     def destroy_node(self):
-        """Close the bag (metadata written) before the node goes."""
+        """Unsubscribe, then close the bag (metadata written) before the node goes.
+
+        Readers that stay matched while the bag is being closed stop taking messages, which
+        held up the publishers of a fast sim_node for a few hundred milliseconds.
+        """
+        for subscription in getattr(self, 'subscriptions_by_topic', {}).values():
+            self.destroy_subscription(subscription)
         if getattr(self, 'writer', None) is not None:
             self.writer.close()
             self.writer = None

@@ -103,12 +103,13 @@ def forces_msg(forces, msg=None):
     return msg
 
 
-def forces_from_msg(msg, n_links):
-    """Forces of a ``link_forces`` command; raises ``ValueError`` naming what is wrong."""
-    return validate_forces(msg.data, n_links)
+def forces_from_msg(msg, n_links, max_force=math.inf):
+    """Forces of a ``link_forces`` command; raises ``ValueError`` naming what is wrong
+    (:func:`multileg_ros.core.simulator.validate_forces`)."""
+    return validate_forces(msg.data, n_links, max_force)
 
 
-def forces_from_serialized(raw, n_links):
+def forces_from_serialized(raw, n_links, max_force=math.inf):
     """Forces of a serialized ``link_forces`` command (a ``raw=True`` subscription's bytes).
 
     Raises
@@ -122,7 +123,7 @@ def forces_from_serialized(raw, n_links):
         msg = deserialize_message(raw, Float64MultiArray)
     except Exception as error:  # rmw raises its own kinds on malformed CDR
         raise ValueError(f'not a Float64MultiArray ({str(error).split(",")[0]})') from None
-    return forces_from_msg(msg, n_links)
+    return forces_from_msg(msg, n_links, max_force)
 
 
 def body_markers_msg(time_ns, endpoints, frame_id=WORLD_FRAME, width=0.1):

@@ -9,7 +9,8 @@ from std_msgs.msg import Float64MultiArray
 
 from multileg_ros.ros import conversions, node_parameters
 from multileg_ros.core import gaits
-from multileg_ros.ros.node_main import run_node, STEADY_CLOCK
+from multileg_ros.ros.node_main import (publisher_without_event_handlers, run_node,
+                                        STEADY_CLOCK)
 from multileg_ros.ros.node_parameters import ParameterSpec
 
 NODE_NAME = 'gait_node'
@@ -19,18 +20,23 @@ COMMAND_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
 LOCK_STEP_CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
 WAVE_FIELDS = ('amplitude', 'offset', 'period', 'phase_lag')
+CLOCK_CHECK_PERIOD = 0.5
 
 PARAMETERS = [
     ParameterSpec('gait', 'force pattern; switching keeps the phase of the wave',
                   choices=gaits.GAIT_NAMES),
     ParameterSpec('n_links', 'number of links N (one force each)', 2, 100000, read_only=True),
-    ParameterSpec('amplitude', 'amplitude of the force wave (ignored by constant)', 0.0, 1e9),
-    ParameterSpec('offset', 'mean force on each link', -1e9, 1e9),
+    ParameterSpec('amplitude', 'amplitude of the force wave (ignored by constant); amplitude + '
+                  '|offset| at most max_force', 0.0, gaits.MAX_FORCE),
+    ParameterSpec('offset', 'mean force on each link', -gaits.MAX_FORCE, gaits.MAX_FORCE),
     ParameterSpec('period', 'period of the force wave [s]', 0.0, 1e9, exclusive_minimum=True),
     ParameterSpec('phase_lag', 'phase difference between neighbouring links [rad]; its sign '
                   'comes from the gait', 0.0, math.pi),
     ParameterSpec('publish_rate', 'commands per second of the node clock (ignored in '
                   'lock_step)', 0.0, 1e6, exclusive_minimum=True, read_only=True),
+    ParameterSpec('max_force', 'the max_force of the sim_node this gait drives: a gait whose '
+                  'peak force amplitude + |offset| exceeds it is refused', 0.0, gaits.MAX_FORCE,
+                  exclusive_minimum=True, read_only=True),
     ParameterSpec('lock_step', 'answer each /clock tick of a lock-step sim_node with the '
                   'command for that time', read_only=True),
 ]
@@ -42,9 +48,13 @@ def gait_from_values(values):
 
 def check_parameters(values):
     try:
-        gait_from_values(values)
+        gait = gait_from_values(values)
     except ValueError as error:
         return str(error)
+    if gait.peak_force > values['max_force']:
+        amplitude = f'amplitude {gait.amplitude:g} + ' if gait.amplitude else ''
+        return (f'{amplitude}|offset| {abs(gait.offset):g} = peak force {gait.peak_force:g} '
+                f'exceeds max_force {values["max_force"]:g}')
     return None
 
 
@@ -59,7 +69,8 @@ class GaitNode(Node):
         self.n_links = values['n_links']
         self.gait = gait_from_values(values)
         self.add_post_set_parameters_callback(self._on_parameters_set)
-        self.publisher = self.create_publisher(Float64MultiArray, 'link_forces', COMMAND_QOS)
+        self.publisher = publisher_without_event_handlers(self, Float64MultiArray, 'link_forces',
+                                                          COMMAND_QOS)
         self.command_msg = Float64MultiArray()
         self.published = 0
         if values['lock_step']:
@@ -68,13 +79,17 @@ class GaitNode(Node):
             self.timer = self.create_timer(0.01, self._answer_pending, clock=STEADY_CLOCK)
         else:
             self.timer = self.create_timer(1.0 / values['publish_rate'], self._on_timer)
+            if not self.get_parameter('use_sim_time').value:
+                self.clock_check = self.create_timer(CLOCK_CHECK_PERIOD, self._check_clock,
+                                                     clock=STEADY_CLOCK)
         self.get_logger().info(f'{self.gait.name} gait for {self.n_links} links'
                                + (', lock-step' if values['lock_step'] else ''))
 
     def _on_parameters_set(self, parameters):
         changed = {parameter.name for parameter in parameters}
         if changed & {'gait', *WAVE_FIELDS}:
-            values = {name: self.get_parameter(name).value for name in ('gait',) + WAVE_FIELDS}
+            values = {name: self.get_parameter(name).value
+                      for name in ('gait', 'max_force') + WAVE_FIELDS}
             self.gait = gait_from_values(values)
             self.get_logger().info(f'switched to the {self.gait.name} gait')
 
@@ -82,6 +97,16 @@ class GaitNode(Node):
         forces = self.gait.forces(time_ns * 1e-9, self.n_links)
         self.publisher.publish(conversions.forces_msg(forces, self.command_msg))
         self.published += 1
+
+    def _check_clock(self):
+        """Warn once when a /clock is published while this gait runs on wall time."""
+        if self.count_publishers('/clock') == 0:
+            return
+        self.clock_check.cancel()
+        self.get_logger().warning(
+            'a /clock is published but gait_node runs on wall time (use_sim_time false): the '
+            "wave's period in simulated time is scaled by the simulator's real-time factor; "
+            'start gait_node with use_sim_time:=true')
 
     def _on_timer(self):
         self.publish_at(self.get_clock().now().nanoseconds)

@@ -14,18 +14,51 @@ from rclpy.signals import SignalHandlerOptions
 # Timers that pace work in wall time, whatever use_sim_time says.
 STEADY_CLOCK = Clock(clock_type=ClockType.STEADY_TIME)
 
+
+def publisher_without_event_handlers(node, msg_type, topic, qos):
+    """``node.create_publisher`` without rclpy's default QoS-event handlers.
+
+    Each default handler is one more entity that the single-threaded executor adds to its
+    wait set at every turn: on sim_node they were 16 of its entities and 55 of the 130 us
+    that one turn took.  A subscriber with an incompatible QoS still hears of it from its
+    own side.
+    """
+    try:
+        from rclpy.event_handler import PublisherEventCallbacks
+    except ImportError:  # Humble
+        from rclpy.qos_event import PublisherEventCallbacks
+    return node.create_publisher(msg_type, topic, qos, event_callbacks=PublisherEventCallbacks(
+        use_default_callbacks=False))
+
+
 START_ERRORS = (ValueError, KeyError, FileNotFoundError, InvalidParameterValueException,
                 ParameterException)
 
 
-def make_executor(context=None):
-    """rclpy's events executor where the installation has it (much less overhead per
-    callback), else the single-threaded executor."""
-    try:
-        from rclpy.experimental import EventsExecutor
-    except ImportError:
-        return SingleThreadedExecutor(context=context)
-    return EventsExecutor(context=context)
+EXECUTOR_VARIABLE = 'MULTILEG_ROS_EXECUTOR'
+
+
+def make_executor(context=None, kind=None):
+    """The executor the nodes spin on: rclpy's single-threaded executor.
+
+    ``kind`` (or the environment variable ``MULTILEG_ROS_EXECUTOR``) may be ``'events'`` for
+    rclpy's experimental events executor where the installation has it, kept for the
+    benchmark's side-by-side rows only: under it sim_node's timer and subscription callbacks
+    stopped for good in some runs, and a gait_node spun in ``executor.shutdown()`` after
+    SIGINT (see the README's section on executors).
+    """
+    import os
+    kind = kind or os.environ.get(EXECUTOR_VARIABLE, 'single')
+    if kind == 'events':
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:
+            pass
+        else:
+            return EventsExecutor(context=context)
+    elif kind != 'single':
+        raise ValueError(f'{EXECUTOR_VARIABLE} must be single or events, got {kind!r}')
+    return SingleThreadedExecutor(context=context)
 
 
 def run_node(node_class, args=None, until=None):
@@ -71,11 +104,14 @@ def run_nodes(node_classes, args=None, until=None):
     on stderr with exit status 2; a normal end, SIGINT and SIGTERM give 0.
     """
     with StopRequest() as stop:
+        # rclpy.init() is a context manager from Kilted on; on Humble and Jazzy it returns None.
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         try:
-            with rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO):
-                return _spin(node_classes, until, stop)
+            return _spin(node_classes, until, stop)
         except ExternalShutdownException:
             return 0
+        finally:
+            rclpy.try_shutdown()
 
 
 def _spin(node_classes, until, stop):

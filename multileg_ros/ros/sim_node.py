@@ -1,5 +1,6 @@
 """sim_node: integrates the chain at a fixed step and publishes its state."""
 
+import functools
 import math
 import time
 
@@ -15,7 +16,8 @@ from visualization_msgs.msg import MarkerArray
 
 from multileg_ros.ros import conversions, node_parameters
 from multileg_ros.core.model import ChainParameters
-from multileg_ros.ros.node_main import run_node, STEADY_CLOCK
+from multileg_ros.ros.node_main import (publisher_without_event_handlers, run_node,
+                                        STEADY_CLOCK)
 from multileg_ros.ros.node_parameters import ParameterSpec
 from multileg_ros.ros.urdf import chain_urdf, joint_names, link_names
 from multileg_ros.core.simulator import ChainSimulator
@@ -31,8 +33,14 @@ CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # As robot_state_publisher offers it: every later subscriber gets the description.
 DESCRIPTION_QOS = CLOCK_QOS
-MAX_CATCH_UP_WALL = 0.1
+# Behind the wall clock by up to this much [s], the simulation catches up in one burst (a
+# reliable reader leaving holds a 1 kHz publisher for 0.2-0.6 s); beyond it, it re-anchors
+# and warns that it cannot keep the real-time factor.
+MAX_CATCH_UP_WALL = 1.0
 LOCK_STEP_RETRY_WALL = 1.0
+# As fast as possible, one timer callback runs this long [s] before commands and services
+# get their turn.
+FAST_SLICE_WALL = 0.005
 
 RUN_TOPICS = ('joint_states', 'head_pose', 'head_twist', 'applied_forces', 'link_forces',
               '/clock')
@@ -64,6 +72,9 @@ PARAMETERS = [
     ParameterSpec('perturbation', 'std. dev. of the seeded joint-angle perturbation [rad], '
                   'applied at start and on reset', 0.0, 1.0),
     ParameterSpec('seed', 'seed of the perturbation', 0, 2 ** 31 - 1),
+    ParameterSpec('max_force', 'largest force on one link [model units] a link_forces command '
+                  'may hold; a command beyond it is refused, naming the link', 0.0, 1e12,
+                  exclusive_minimum=True),
     ParameterSpec('command_timeout', 'simulated seconds without link_forces before the force '
                   'falls back to zero', 0.0, 1e9, exclusive_minimum=True),
     ParameterSpec('duration', 'simulated seconds to run before the node exits (0: forever)',
@@ -121,6 +132,7 @@ class SimNode(Node):
         super().__init__(NODE_NAME, **kwargs)
         values = node_parameters.declare(self, NODE_NAME, PARAMETERS, check_parameters)
         self.command_timeout = values['command_timeout']
+        self.max_force = values['max_force']
         self.add_post_set_parameters_callback(self._on_parameters_set)
         params = ChainParameters(**{name: values[name] for name in ChainParameters.names()})
         self.sim = ChainSimulator(params, values['integration_step'], values['initial_angle'],
@@ -138,15 +150,15 @@ class SimNode(Node):
         self.joint_names = joint_names(params.n_links)
         self.frame_id = values['frame_id']
 
-        self.joint_pub = self.create_publisher(JointState, 'joint_states', STATE_QOS)
-        self.pose_pub = self.create_publisher(PoseStamped, 'head_pose', STATE_QOS)
-        self.twist_pub = self.create_publisher(TwistStamped, 'head_twist', STATE_QOS)
-        self.applied_pub = self.create_publisher(JointState, 'applied_forces', STATE_QOS)
-        self.marker_pub = self.create_publisher(MarkerArray, 'body_markers', 10)
-        self.description_pub = self.create_publisher(String, 'robot_description',
-                                                     DESCRIPTION_QOS)
+        publisher = functools.partial(publisher_without_event_handlers, self)
+        self.joint_pub = publisher(JointState, 'joint_states', STATE_QOS)
+        self.pose_pub = publisher(PoseStamped, 'head_pose', STATE_QOS)
+        self.twist_pub = publisher(TwistStamped, 'head_twist', STATE_QOS)
+        self.applied_pub = publisher(JointState, 'applied_forces', STATE_QOS)
+        self.marker_pub = publisher(MarkerArray, 'body_markers', 10)
+        self.description_pub = publisher(String, 'robot_description', DESCRIPTION_QOS)
         self.description_pub.publish(String(data=chain_urdf(params)))
-        self.clock_pub = (self.create_publisher(Clock, '/clock', CLOCK_QOS)
+        self.clock_pub = (publisher(Clock, '/clock', CLOCK_QOS)
                           if self.owns_time else None)
         # One message per topic, refilled before each publish.
         self.joint_msg, self.applied_msg = JointState(), JointState()
@@ -204,7 +216,7 @@ class SimNode(Node):
                       if (info.node_namespace, info.node_name) not in own]
             if len(others) < self.wait_for_subscribers:
                 return
-        self.start_timer.cancel()
+        self.destroy_timer(self.start_timer)
         self._start()
 
     def _start(self):
@@ -252,8 +264,9 @@ class SimNode(Node):
             self._check_command_timeout()
             if not sim.advance(1):
                 self.get_logger().error(
-                    f'state became non-finite at t = {sim.time:.6g} s; integration stopped '
-                    '(call ~/reset to start again)')
+                    f'state became non-finite at t = {sim.time:.6g} s (first '
+                    f'{sim.failed_coordinate()}); integration stopped, the last finite state '
+                    'is kept (call ~/reset to start again)')
                 return
             reached_end = (self.duration_steps is not None
                            and sim.step_index >= self.duration_steps)
@@ -303,9 +316,14 @@ class SimNode(Node):
             self._await_command(again=True)
 
     def _run_fast(self):
+        """As fast as possible: publish intervals back to back for a slice of wall time, so
+        that the executor's cost per callback is paid once per slice, not per interval."""
         self._apply_pending_command()
-        if not self.paused and not self.finished:
+        slice_end = time.monotonic() + FAST_SLICE_WALL
+        while not self.paused and not self.finished and not self.sim.failed:
             self._advance(self.publish_every)
+            if time.monotonic() >= slice_end:
+                break
 
     def _run_paced(self):
         self._apply_pending_command()
@@ -354,7 +372,8 @@ class SimNode(Node):
 
     def _apply_command(self, raw):
         try:
-            forces = conversions.forces_from_serialized(raw, self.sim.params.n_links)
+            forces = conversions.forces_from_serialized(raw, self.sim.params.n_links,
+                                                        self.max_force)
         except ValueError as error:
             self.rejected_commands += 1
             self.get_logger().warning(
@@ -381,6 +400,8 @@ class SimNode(Node):
         for parameter in parameters:
             if parameter.name == 'command_timeout':
                 self.command_timeout = parameter.value
+            elif parameter.name == 'max_force':
+                self.max_force = parameter.value
 
     def _on_reset(self, request, response):
         self.sim.reset(self.get_parameter('initial_angle').value,
