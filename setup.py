@@ -35,7 +35,7 @@ setup(
         'ros-jazzy': ros_wheels('jazzy'),
         'dask': ['dask[distributed]'],
         'test': ['pytest', 'colcon-core', 'colcon-ros', 'colcon-python-setup-py',
-                 'ros-ament-package', 'yourdfpy'],
+                 'ros-ament-package', 'yourdfpy', 'vermin'],
     },
     zip_safe=True,
     maintainer='multileg_ros maintainers',

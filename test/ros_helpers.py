@@ -12,7 +12,23 @@ import pytest
 
 from multileg_ros.cli.processes import parameter_arguments, ros_environment
 
-BIN = Path(sys.executable).parent
+
+
+def scripts_directory():
+    """Where the package's console scripts are: beside this Python (a virtual environment),
+    else in ``<prefix>/lib/multileg_ros`` of the first ``AMENT_PREFIX_PATH`` entry that has
+    them (a colcon install, as ``colcon test`` runs the suite)."""
+    beside = Path(sys.executable).parent
+    if (beside / 'sim_node').exists():
+        return beside
+    for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
+        candidate = Path(prefix) / 'lib' / 'multileg_ros'
+        if prefix and (candidate / 'sim_node').exists():
+            return candidate
+    return beside
+
+
+BIN = scripts_directory()
 _domain_counter = itertools.count()
 
 

@@ -279,3 +279,72 @@ def test_lock_step_recording_holds_every_message_with_its_qos(tmp_path, domain_i
         [profile] = offered[topic]
         assert profile.reliability.value == int(qos.reliability), topic
         assert profile.durability.value == int(qos.durability), topic
+
+
+def record_a_short_run(bag, participant, domain_id, **recorder_parameters):
+    """sim_node for a few states, recorded; returns the recorder's log."""
+    sim = start_console_script('sim_node', {'publish_rate': 20.0}, domain_id)
+    recorder = start_recorder(bag, domain_id, **recorder_parameters)
+    states = []
+    participant.node.create_subscription(JointState, 'joint_states', states.append, 10)
+    try:
+        participant.spin_until(lambda: len(states) >= 10, 60.0, 'states')
+        participant.spin_for(1.0)
+    finally:
+        status, log = stop(recorder)
+        stop(sim)
+    assert status == 0, log
+    return log
+
+
+def test_a_bag_for_humble_is_what_humbles_reader_opens(tmp_path, participant, domain_id):
+    import humble_rosbag2
+    bag = tmp_path / 'humble'
+    log = record_a_short_run(bag, participant, domain_id, distribution='humble')
+    assert 'sqlite3, metadata version 8, for humble' in log
+    metadata = humble_rosbag2.read_metadata(bag)
+    assert metadata['storage_identifier'] == 'sqlite3'
+    by_topic = {topic['name']: topic for topic in metadata['topics']}
+    qos = humble_rosbag2.decode_qos_profiles(by_topic['/joint_states']['offered_qos_profiles'])
+    # Reliable (1), transient local (1); discovery does not carry the depth.
+    assert [(q['reliability'], q['durability']) for q in qos] == [(1, 1)]
+    messages = humble_rosbag2.read_messages(bag, metadata)
+    counted = {}
+    for topic, _, _ in messages:
+        counted[topic] = counted.get(topic, 0) + 1
+    assert counted == {name: t['message_count'] for name, t in by_topic.items()
+                       if t['message_count']}
+    assert counted['/joint_states'] >= 10
+    run = read_run(bag)
+    assert len(run.time) == counted['/joint_states']
+
+
+def test_the_humble_reader_refuses_what_humble_cannot_open(tmp_path, participant, domain_id):
+    """This distribution's default bag (metadata 9: QoS as a list; MCAP) is no Humble bag."""
+    import humble_rosbag2
+    bag = tmp_path / 'newest'
+    record_a_short_run(bag, participant, domain_id, distribution='kilted')
+    with pytest.raises(humble_rosbag2.HumbleCannotRead, match='offered_qos_profiles'):
+        humble_rosbag2.read_metadata(bag)
+    document = (bag / 'metadata.yaml').read_text()
+    assert 'storage_identifier: mcap' in document
+    patched = tmp_path / 'patched'
+    shutil.copytree(bag, patched)
+    (patched / 'metadata.yaml').write_text(re.sub(r'version: 9', 'version: 3', document, 1))
+    with pytest.raises(humble_rosbag2.HumbleCannotRead, match='only sqlite3'):
+        humble_rosbag2.read_messages(patched, humble_rosbag2.read_metadata(patched))
+
+
+@pytest.mark.parametrize('environ, expected', [({'ROS_DISTRO': 'humble'}, 'humble'),
+                                               ({'ROS_DISTRO': 'Jazzy '}, 'jazzy')])
+def test_the_running_distribution_is_ros_distro_where_set(environ, expected):
+    from multileg_ros.ros.distributions import running_distribution
+    assert running_distribution(environ) == expected
+
+
+def test_without_ros_distro_it_is_the_installed_rclpys():
+    """rclpy's own version names the distribution: 7.x Jazzy, 9.x Kilted (3.x Humble)."""
+    import importlib.metadata
+    from multileg_ros.ros.distributions import running_distribution
+    major = int(importlib.metadata.version('rclpy').split('.')[0])
+    assert running_distribution({}) == {3: 'humble', 7: 'jazzy', 9: 'kilted'}[major]

@@ -20,8 +20,10 @@ def colcon_workspace(tmp_path_factory):
     workspace = tmp_path_factory.mktemp('workspace')
     source = workspace / 'src' / 'multileg_ros'
     shutil.copytree(REPO, source, ignore=shutil.ignore_patterns(
-        '.venv', '.git', 'build', 'install', 'log', '__pycache__', '*.egg-info', 'results'))
-    build = subprocess.run([str(BIN / 'colcon'), '--log-base', 'log', 'build',
+        '.venv*', '.git', 'build', 'install', 'log', '__pycache__', '*.egg-info', 'results'))
+    colcon = BIN / 'colcon' if (BIN / 'colcon').exists() else shutil.which('colcon')
+    assert colcon, 'colcon is not installed (test_depend python3-colcon-common-extensions)'
+    build = subprocess.run([str(colcon), '--log-base', 'log', 'build',
                             '--base-paths', 'src'], cwd=workspace, capture_output=True,
                            text=True, timeout=300)
     assert build.returncode == 0, build.stdout + build.stderr

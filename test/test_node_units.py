@@ -83,10 +83,20 @@ def test_malformed_command_keeps_last_good_one(sim):
     np.testing.assert_array_equal(sim.sim.forces, 0.7)
 
 
-def test_non_finite_state_stops_integration_until_reset(sim):
+def test_a_command_beyond_max_force_is_refused(sim):
+    command(sim, [1.1] * 10)
     command(sim, [1e308] * 10)
+    assert sim.rejected_commands == 1 and np.all(sim.sim.forces == 1.1)
+    sim._advance(200)
+    assert not sim.sim.failed and sim.sim.step_index == 200
+
+
+def test_non_finite_state_stops_integration_until_reset(sim):
+    # A force no command may hold (max_force refuses it), set past the node's checks.
+    sim.sim.forces = np.full(10, 1e308)
     sim._advance(200)
     assert sim.sim.failed
+    assert sim.sim.failed_coordinate() is not None
     stopped_at = sim.sim.step_index
     sim._advance(10)
     assert sim.sim.step_index == stopped_at

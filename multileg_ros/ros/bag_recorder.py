@@ -18,10 +18,11 @@ from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, Q
                                 QosTime)
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.errors import WriterError
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import get_typestore
 
 from multileg_ros.ros import node_parameters
 from multileg_ros.ros.bags import LABEL_KEY
+from multileg_ros.ros.distributions import bag_format, DISTRIBUTIONS, running_distribution
 from multileg_ros.ros.node_main import run_node, STEADY_CLOCK
 from multileg_ros.ros.node_parameters import ParameterSpec
 
@@ -32,7 +33,10 @@ DEPTH = 10000
 PARAMETERS = [
     ParameterSpec('output', 'directory of the new bag; refused if it exists', read_only=True),
     ParameterSpec('topics', 'topics to record', read_only=True),
-    ParameterSpec('storage', 'storage plugin', choices=tuple(STORAGE), read_only=True),
+    ParameterSpec('storage', "storage plugin ('': the distribution's default, sqlite3 on "
+                  'Humble, else mcap)', choices=('',) + tuple(STORAGE), read_only=True),
+    ParameterSpec('distribution', "the ROS 2 distribution whose ros2 bag must open the bag "
+                  "('': the running one)", choices=('',) + DISTRIBUTIONS, read_only=True),
     ParameterSpec('label', 'label stored in the bag metadata (e.g. the gait)', read_only=True),
 ]
 
@@ -81,8 +85,12 @@ class BagRecorder(Node):
             raise ValueError(f'output {self.path} exists already; refusing to overwrite it')
         if not self.path.parent.is_dir():
             raise ValueError(f'output {self.path}: no directory {self.path.parent}')
-        self.typestore = get_typestore(Stores.ROS2_KILTED)
-        self.writer = Writer(self.path, version=9, storage_plugin=STORAGE[values['storage']])
+        distribution = values['distribution'] or running_distribution()
+        bag = bag_format(distribution)
+        storage = values['storage'] or bag.default_storage
+        self.typestore = get_typestore(bag.typestore)
+        self.writer = Writer(self.path, version=bag.metadata_version,
+                             storage_plugin=STORAGE[storage])
         try:
             self.writer.open()
         except (WriterError, OSError) as error:
@@ -94,7 +102,9 @@ class BagRecorder(Node):
         self.subscriptions_by_topic = {}
         self.waiting = [self.resolve_topic_name(topic) for topic in values['topics']]
         self.discovery_timer = self.create_timer(0.1, self._discover, clock=STEADY_CLOCK)
-        self.get_logger().info(f'recording {", ".join(self.waiting)} to {self.path}')
+        self.get_logger().info(
+            f'recording {", ".join(self.waiting)} to {self.path} ({storage}, metadata version '
+            f'{bag.metadata_version}, for {distribution or "the newest distribution"})')
 
     def _discover(self):
         if not self.waiting:

@@ -65,10 +65,10 @@ class GaitNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        values = node_parameters.declare(self, NODE_NAME, PARAMETERS, check_parameters)
+        values = node_parameters.declare(self, NODE_NAME, PARAMETERS, check_parameters,
+                                         self._on_parameters_set)
         self.n_links = values['n_links']
         self.gait = gait_from_values(values)
-        self.add_post_set_parameters_callback(self._on_parameters_set)
         self.publisher = publisher_without_event_handlers(self, Float64MultiArray, 'link_forces',
                                                           COMMAND_QOS)
         self.command_msg = Float64MultiArray()
@@ -86,9 +86,9 @@ class GaitNode(Node):
                                + (', lock-step' if values['lock_step'] else ''))
 
     def _on_parameters_set(self, parameters):
-        changed = {parameter.name for parameter in parameters}
-        if changed & {'gait', *WAVE_FIELDS}:
-            values = {name: self.get_parameter(name).value
+        changed = {parameter.name: parameter.value for parameter in parameters}
+        if changed.keys() & {'gait', *WAVE_FIELDS}:
+            values = {name: changed.get(name, self.get_parameter(name).value)
                       for name in ('gait', 'max_force') + WAVE_FIELDS}
             self.gait = gait_from_values(values)
             self.get_logger().info(f'switched to the {self.gait.name} gait')

@@ -108,7 +108,7 @@ def default_values(node_name):
     return document[node_name]['ros__parameters']
 
 
-def declare(node, node_name, specs, validate=None):
+def declare(node, node_name, specs, validate=None, on_change=None):
     """Declare ``specs`` on ``node`` with the YAML defaults and install the validating callback.
 
     Parameters
@@ -116,6 +116,11 @@ def declare(node, node_name, specs, validate=None):
     validate : callable, optional
         ``validate(candidate: dict) -> str or None``: checks that need several values; gets
         the values the node would have after the change.
+    on_change : callable, optional
+        ``on_change(parameters)`` with the accepted ``rclpy.parameter.Parameter`` list, after
+        a change at run time; it must take the new values from that list.  It is rclpy's
+        post-set callback from Iron on; on Humble, which has none, it is called once the
+        change has been accepted, just before rclpy stores it.
 
     Returns
     -------
@@ -143,8 +148,11 @@ def declare(node, node_name, specs, validate=None):
             reason = validate(candidate)
             if reason:
                 return SetParametersResult(successful=False, reason=reason)
+        if on_change is not None and not declaring and not post_set:
+            on_change(parameters)
         return SetParametersResult(successful=True)
 
+    post_set = on_change is not None and hasattr(node, 'add_post_set_parameters_callback')
     node.add_on_set_parameters_callback(on_set)
     try:
         declared = node.declare_parameters('', [
@@ -158,6 +166,8 @@ def declare(node, node_name, specs, validate=None):
         reason = validate(values)
         if reason:
             raise ValueError(reason)
+    if post_set:
+        node.add_post_set_parameters_callback(on_change)
     return values
 
 
@@ -166,8 +176,15 @@ _RCLPY_REFUSAL = re.compile(r'Invalid parameter value \((?P<value>.*)\) for para
 
 
 def refusal_text(error):
-    """One line naming the parameter and its value, from rclpy's refusal at declaration."""
-    match = _RCLPY_REFUSAL.match(str(error))
+    """One line naming the parameter and its value, from rclpy's refusal at declaration.
+
+    From Iron on the exception's text is ``'<message>: <name>'``; Humble's passes the message
+    and the name as two arguments, so its text is their tuple.
+    """
+    text = str(error)
+    if len(error.args) == 2 and all(isinstance(arg, str) for arg in error.args):
+        text = f'{error.args[0]}: {error.args[1]}'
+    match = _RCLPY_REFUSAL.match(text)
     if match is None:
         return str(error)
     name, value, reason = match['name'], match['value'], match['reason']

@@ -130,10 +130,10 @@ class SimNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(NODE_NAME, **kwargs)
-        values = node_parameters.declare(self, NODE_NAME, PARAMETERS, check_parameters)
+        values = node_parameters.declare(self, NODE_NAME, PARAMETERS, check_parameters,
+                                         self._on_parameters_set)
         self.command_timeout = values['command_timeout']
         self.max_force = values['max_force']
-        self.add_post_set_parameters_callback(self._on_parameters_set)
         params = ChainParameters(**{name: values[name] for name in ChainParameters.names()})
         self.sim = ChainSimulator(params, values['integration_step'], values['initial_angle'],
                                   values['perturbation'], values['seed'])
