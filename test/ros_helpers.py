@@ -13,7 +13,6 @@ import pytest
 from multileg_ros.cli.processes import parameter_arguments, ros_environment
 
 
-
 def scripts_directory():
     """Where the package's console scripts are: beside this Python (a virtual environment),
     else in ``<prefix>/lib/multileg_ros`` of the first ``AMENT_PREFIX_PATH`` entry that has

@@ -357,9 +357,9 @@ def test_a_state_that_turns_non_finite_is_reported_once_and_reset_recovers(parti
     ('sim_node', {'mass': 0.0}, 'mass must be greater than 0'),
     ('gait_node', {'gait': 'tripod'}, "gait must be one of constant, direct, retrograde, got"),
     ('gait_node', {'period': -1.0}, 'period = -1.0 refused'),
-    ('gait_node', {'amplitude': 1500.0, 'offset': -800.0},
+    ('gait_node', {'gait': 'direct', 'amplitude': 1500.0, 'offset': -800.0},
      'amplitude 1500 + |offset| 800 = peak force 2300 exceeds max_force 2000'),
-    ('gait_node', {'gait': 'constant', 'offset': 2500.0}, 'offset must be at most 2000'),
+    ('gait_node', {'gait': 'constant', 'offset': 2500.0}, 'offset = 2500.0 refused'),
 ])
 def test_bad_start_parameter_gives_one_line(domain_id, script, parameters, message):
     """One line that names the parameter at fault and its value, and no other parameter."""

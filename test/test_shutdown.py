@@ -120,3 +120,27 @@ def test_sim_node_with_service_calls_in_flight(participant, domain_id, signal_nu
     participant.spin_for(0.01)
     interrupt_and_check([sim], signal_number, [output])
     assert answered > 0
+
+
+@pytest.mark.parametrize('script', ['sim_node', 'bag_recorder'])
+@pytest.mark.parametrize('pause', [0.0, 0.05])
+def test_a_second_signal_during_shutdown_keeps_the_clean_exit(domain_id, tmp_path, script,
+                                                              pause):
+    """``multileg run`` and supervisors may signal twice (SIGINT, then SIGTERM): the second
+    must not turn the clean exit into death by KeyboardInterrupt (exit -2)."""
+    sim = start_console_script('sim_node', FAST_SIM, domain_id)
+    recorder = start_console_script('bag_recorder', {'output': str(tmp_path / 'bag')},
+                                    domain_id)
+    outputs = [Output(sim), Output(recorder)]
+    outputs[1].wait_for('first message recorded on /joint_states')
+    target, other = (0, 1) if script == 'sim_node' else (1, 0)
+    process = (sim, recorder)[target]
+    process.send_signal(signal.SIGINT)
+    time.sleep(pause)
+    if process.poll() is None:
+        process.send_signal(signal.SIGTERM)
+    status = process.wait(15.0)
+    text = outputs[target].text()
+    assert status == 0, f'exit {status}:\n{text}'
+    assert not [line for line in text.splitlines() if ABOVE_INFO.search(line)], text
+    interrupt_and_check([(sim, recorder)[other]], signal.SIGINT, [outputs[other]])

@@ -29,10 +29,11 @@ def test_the_wave_period_in_simulated_time_is_the_gaits(tmp_path, domain_id,
                                                         real_time_factor, duration):
     env = processes.ros_environment(domain_id)
     follows_sim_time = real_time_factor != 1.0
+    recorder_log = open(tmp_path / 'recorder.log', 'w')
     recorder = processes.NodeProcess(
         'multileg_ros.ros.bag_recorder',
         {'output': str(tmp_path / 'bag'), 'use_sim_time': follows_sim_time}, env=env,
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        stdout=recorder_log, stderr=subprocess.STDOUT)
     nodes = sim_and_gait('direct', duration, real_time_factor, False, 10, 1e-9,
                          extra_sim_parameters={'wait_for_subscribers': 1}, env=env,
                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
@@ -41,7 +42,9 @@ def test_the_wave_period_in_simulated_time_is_the_gaits(tmp_path, domain_id,
         log = nodes[0].process.stdout.read().decode()
     finally:
         statuses = processes.stop_all(nodes[1:] + [recorder])
-    assert status == 0 and set(statuses.values()) == {0}, (statuses, log)
+        recorder_log.close()
+    recorded = (tmp_path / 'recorder.log').read_text()
+    assert status == 0 and set(statuses.values()) == {0}, (statuses, log, recorded)
     run = read_run(tmp_path / 'bag')
     head_force = run.forces[:, 0]
     driven = np.flatnonzero(head_force != 0.0)

@@ -104,10 +104,18 @@ class NodeProcess:
 
 
 def stop_all(nodes, timeout=10.0):
-    """Interrupt every node, then wait for each; returns ``{name: exit status}``."""
+    """Interrupt every node once, then wait for each (SIGKILL after ``timeout``); returns
+    ``{name: exit status}``."""
     for node in nodes:
         node.interrupt()
-    return {node.name: node.stop(timeout) for node in nodes}
+    statuses = {}
+    for node in nodes:
+        try:
+            statuses[node.name] = node.wait(timeout)
+        except subprocess.TimeoutExpired:
+            node.process.kill()
+            statuses[node.name] = node.wait()
+    return statuses
 
 
 def wait_for_first_exit(nodes, poll_interval=0.1, deadline=None):

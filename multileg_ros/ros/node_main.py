@@ -88,8 +88,12 @@ class StopRequest:
         return self
 
     def __exit__(self, *exc_info):
+        # Once a stop was asked for, the process is on its way out, and a second signal (a
+        # user's second Ctrl-C, a supervisor's SIGTERM after SIGINT) must not turn its clean
+        # exit into death by signal: ignored, since the interpreter's finalization resets
+        # Python-level handlers to the default but leaves an ignored signal ignored.
         for number, handler in self.previous.items():
-            signal.signal(number, handler)
+            signal.signal(number, signal.SIG_IGN if self.requested else handler)
         return False
 
     def _on_signal(self, number, frame):
