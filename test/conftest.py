@@ -32,3 +32,14 @@ def no_leftover_processes():
     machine for the tests after it."""
     yield
     kill_leftovers()
+
+
+@pytest.fixture
+def ros_context():
+    """An initialised rclpy context of this test alone, for nodes built in the test process."""
+    import rclpy
+    from rclpy.context import Context
+    context = Context()
+    rclpy.init(context=context, domain_id=fresh_domain_id())
+    yield context
+    context.try_shutdown()

@@ -20,7 +20,6 @@ import warnings
 
 import pytest
 
-from ros_helpers import fresh_domain_id
 
 REPO = Path(__file__).resolve().parent.parent
 SOURCES = sorted((REPO / 'multileg_ros').rglob('*.py'))
@@ -34,16 +33,6 @@ class HumbleInvalidParameterValueException(Exception):
             self,
             'Invalid parameter value ({value}) for parameter. Reason: {reason}'.format(
                 value=value, reason=reason), parameter, *args)
-
-
-@pytest.fixture
-def ros_context():
-    import rclpy
-    from rclpy.context import Context
-    context = Context()
-    rclpy.init(context=context, domain_id=fresh_domain_id())
-    yield context
-    context.try_shutdown()
 
 
 def test_refusal_text_reads_humbles_exception_as_this_distributions():

@@ -4,8 +4,6 @@ import math
 
 import numpy as np
 import pytest
-import rclpy
-from rclpy.context import Context
 from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 
@@ -14,15 +12,11 @@ from rclpy.serialization import serialize_message
 from multileg_ros.ros import conversions
 from multileg_ros.ros.gait_node import GaitNode
 from multileg_ros.ros.sim_node import SimNode
-from ros_helpers import fresh_domain_id
 
 
 @pytest.fixture
-def context():
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=fresh_domain_id())
-    yield ctx
-    ctx.try_shutdown()
+def context(ros_context):
+    return ros_context
 
 
 @pytest.fixture
@@ -81,6 +75,31 @@ def test_malformed_command_keeps_last_good_one(sim):
         command(sim, bad)
     assert sim.rejected_commands == 3 and sim.accepted_commands == 1
     np.testing.assert_array_equal(sim.sim.forces, 0.7)
+
+
+def test_lock_step_drops_the_second_answer_to_a_tick_asked_twice(context):
+    """A tick whose answer is late is asked for again; when both answers come, the second
+    (equal to the first) must not drive the next step, or the run shifts by one command."""
+    node = SimNode(context=context, parameter_overrides=[
+        Parameter('lock_step', value=True), Parameter('perturbation', value=0.0)])
+    try:
+        forces = {name: [value] * 10 for name, value in (('a', 1.0), ('b', 2.0), ('c', 3.0))}
+        raw = {name: serialize_message(conversions.forces_msg(f)) for name, f in forces.items()}
+        node._on_command(raw['a'])
+        assert node.sim.step_index == 1
+        node.anchor_wall -= 2.0  # no answer for tick 1 within the retry time
+        node._repeat_clock()
+        assert node.asked_again == 1
+        node._on_command(raw['b'])
+        assert node.sim.step_index == 2 and np.all(node.sim.forces == 2.0)
+        node._on_command(raw['b'])
+        assert node.sim.step_index == 2 and node.repeated_answers == 1
+        node._on_command(raw['c'])
+        assert node.sim.step_index == 3 and np.all(node.sim.forces == 3.0)
+        node._on_command(raw['c'])  # equal, but no tick was asked twice: it drives a step
+        assert node.sim.step_index == 4
+    finally:
+        node.destroy_node()
 
 
 def test_a_command_beyond_max_force_is_refused(sim):

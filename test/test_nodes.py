@@ -149,25 +149,36 @@ def test_gait_switch_by_parameter_and_refusal(participant, domain_id):
     assert status == 0, log
 
 
-def test_malformed_commands_are_rejected_and_node_keeps_running(participant, domain_id):
-    sim = start_console_script('sim_node', {'publish_rate': 20.0}, domain_id)
+def test_bad_commands_are_rejected_and_node_keeps_running(participant, domain_id):
+    """Malformed commands and one beyond max_force are refused with the reason; the node
+    keeps the last good command and its state stays finite."""
+    sim = start_console_script('sim_node', {'publish_rate': 20.0, 'command_timeout': 100.0},
+                               domain_id)
     try:
         joints = collect(participant, JointState, 'joint_states')
+        applied = collect(participant, JointState, 'applied_forces')
         publisher = participant.node.create_publisher(Float64MultiArray, 'link_forces', 10)
         participant.spin_until(lambda: len(joints) >= 3, 20.0, 'joint_states')
         participant.spin_until(lambda: publisher.get_subscription_count() > 0, 10.0,
                                'sim_node subscribing')
-        publisher.publish(Float64MultiArray(data=[1.0, 2.0, 3.0]))
-        participant.spin_for(1.5)
-        publisher.publish(Float64MultiArray(data=[1.0, math.nan] + [1.0] * 8))
+        publisher.publish(conversions.forces_msg([1.1] * 10))
+        participant.spin_until(lambda: any(m.effort and m.effort[0] == 1.1 for m in applied),
+                               10.0, 'the good command applied')
+        for data in ([1.0, 2.0, 3.0], [1.0, math.nan] + [1.0] * 8, [1.1, 1.1, 1e308] + [1.1] * 7):
+            publisher.publish(Float64MultiArray(data=data))
+            participant.spin_for(1.2)  # the warning is throttled to one a second
         seen = len(joints)
         participant.spin_until(lambda: len(joints) >= seen + 10, 10.0,
-                               'joint_states after malformed commands')
+                               'joint_states after the bad commands')
     finally:
         status, log = stop(sim)
     assert status == 0, log
     assert 'rejected link_forces command (expected 10 forces, got 3)' in log
     assert 'rejected link_forces command (force 2 of 10 is nan)' in log
+    assert 'rejected link_forces command (force on link 3 is 1e+308, beyond max_force 2000)' \
+        in log
+    assert all(max(m.effort, default=0.0) <= 1.1 for m in applied)
+    assert all(math.isfinite(p) for m in joints for p in m.position)
 
 
 def test_pause_reset_and_sigint(participant, domain_id):
@@ -254,32 +265,6 @@ def test_command_flood_keeps_the_step_and_publish_rate(participant, domain_id, k
     else:
         reason = 'beyond max_force 2000' if kind == 'out_of_range' else 'rejected'
         assert 'rejected link_forces command' in log and reason in log, log
-
-
-def test_a_command_beyond_max_force_is_refused_and_the_last_good_one_kept(participant,
-                                                                          domain_id):
-    sim = start_console_script('sim_node', {'publish_rate': 20.0, 'command_timeout': 100.0},
-                               domain_id)
-    try:
-        applied = collect(participant, JointState, 'applied_forces')
-        joints = collect(participant, JointState, 'joint_states')
-        publisher = participant.node.create_publisher(Float64MultiArray, 'link_forces', 10)
-        participant.spin_until(lambda: publisher.get_subscription_count() > 0, 20.0,
-                               'sim_node subscribing')
-        publisher.publish(conversions.forces_msg([1.1] * 10))
-        participant.spin_until(lambda: any(m.effort[0] == 1.1 for m in applied), 10.0,
-                               'the good command applied')
-        publisher.publish(conversions.forces_msg([1.1, 1.1, 1e308] + [1.1] * 7))
-        seen = len(joints)
-        participant.spin_until(lambda: len(joints) >= seen + 20, 10.0,
-                               'joint_states after the refused command')
-    finally:
-        status, log = stop(sim)
-    assert status == 0, log
-    assert 'rejected link_forces command (force on link 3 is 1e+308, beyond max_force 2000)' \
-        in log
-    assert all(max(m.effort) <= 1.1 for m in applied)
-    assert all(math.isfinite(p) for m in joints for p in m.position)
 
 
 def test_lock_step_asks_again_after_a_command_beyond_max_force(participant, domain_id):

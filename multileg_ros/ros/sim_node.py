@@ -28,11 +28,14 @@ STATE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # The newest command is the one that counts: a reader of depth 1.
 COMMAND_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
-# A late subscriber (a lock-step gait_node) still gets the current time.
-CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+# A late subscriber (a lock-step gait_node) still gets the current time.  Deeper than one:
+# in lock-step the next tick follows the gait's answer at once, and a reliable writer of
+# depth 1 replaced ticks that a busy recorder had not yet acknowledged (6 of 12 001 lost).
+CLOCK_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # As robot_state_publisher offers it: every later subscriber gets the description.
-DESCRIPTION_QOS = CLOCK_QOS
+DESCRIPTION_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # Behind the wall clock by up to this much [s], the simulation catches up in one burst (a
 # reliable reader leaving holds a 1 kHz publisher for 0.2-0.6 s); beyond it, it re-anchors
 # and warns that it cannot keep the real-time factor.
@@ -181,6 +184,12 @@ class SimNode(Node):
         self.next_progress = 1
         self.started = False
         self.awaited_step = None
+        # Lock-step: a tick asked for again may be answered twice; the second answer, equal
+        # to the first, must not drive the next step.
+        self.asked_again_at = None
+        self.repeatable_answer = None
+        self.asked_again = 0
+        self.repeated_answers = 0
         self.final_command_pending = False
         self.published_states = 0
         self.published_applied = 0
@@ -298,7 +307,9 @@ class SimNode(Node):
         self.get_logger().info(
             f'published joint_states, head_pose, head_twist {self.published_states} each, '
             f'applied_forces {self.published_applied}{clock}; link_forces taken '
-            f'{self.accepted_commands}, rejected {self.rejected_commands}')
+            f'{self.accepted_commands}, rejected {self.rejected_commands}'
+            + (f'; ticks asked again {self.asked_again}, repeated answers dropped '
+               f'{self.repeated_answers}' if self.lock_step else ''))
 
     def _report_progress(self):
         if 10 * self.sim.step_index >= self.next_progress * self.duration_steps:
@@ -313,6 +324,8 @@ class SimNode(Node):
             self._finish()
         elif (not self.paused and not self.finished and not self.sim.failed
                 and waited > LOCK_STEP_RETRY_WALL):
+            self.asked_again += 1
+            self.asked_again_at = self.sim.step_index
             self._await_command(again=True)
 
     def _run_fast(self):
@@ -361,6 +374,10 @@ class SimNode(Node):
         otherwise the newest one is kept and taken at the next tick (bounded work per
         command, however fast they come)."""
         if self.lock_step:
+            if self.repeatable_answer is not None and raw == self.repeatable_answer:
+                self.repeatable_answer = None
+                self.repeated_answers += 1
+                return
             self._apply_command(raw)
         else:
             self.pending_command = raw
@@ -383,6 +400,8 @@ class SimNode(Node):
         self.sim.forces = forces
         self.accepted_commands += 1
         self.last_command_step = self.sim.step_index
+        self.repeatable_answer = (bytes(raw) if self.asked_again_at == self.sim.step_index
+                                  else None)
         if self.started:
             self._publish_applied_forces()
         if self.final_command_pending:
