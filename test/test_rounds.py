@@ -7,6 +7,7 @@ the window arrive, no gap between arrivals (the window's ends included) exceeds 
 periods, and both processes exit 0 within 5 s.
 """
 
+import gc
 import time
 
 import pytest
@@ -32,9 +33,16 @@ def count_states(participant, window_s):
         JointState, 'applied_forces',
         lambda msg: forced.append(any(abs(f) > 0.0 for f in msg.effort)), qos)
     participant.spin_until(lambda: any(forced) and arrivals, 60.0, 'the gait driving the body')
-    start = time.monotonic()
-    participant.spin_for(window_s)
-    end = time.monotonic()
+    # The test process has made many objects by now: its full collections took 0.3 s, which
+    # the listener would count as the node's gaps.
+    gc.collect()
+    gc.disable()
+    try:
+        start = time.monotonic()
+        participant.spin_for(window_s)
+        end = time.monotonic()
+    finally:
+        gc.enable()
     return [t for t in arrivals if start <= t <= end], start, end
 
 
@@ -60,8 +68,10 @@ def test_states_flow_under_a_gait_and_both_nodes_exit_on_sigint(participant, dom
             pytest.fail(f'no exit within {EXIT_TIMEOUT_S} s of SIGINT:\n{output.text()}')
     due = (end - start) / PUBLISH_PERIOD_S
     edges = [start] + arrivals + [end]
-    largest_gap = max(b - a for a, b in zip(edges[:-1], edges[1:]))
+    gaps = [(b - a, a - start) for a, b in zip(edges[:-1], edges[1:])]
+    largest_gap, gap_at = max(gaps)
     log = ''.join(output.text() for output in outputs)
     assert len(arrivals) >= 0.95 * due, f'{len(arrivals)} of {due:.0f} states arrived:\n{log}'
-    assert largest_gap <= 10 * PUBLISH_PERIOD_S, f'a gap of {largest_gap:.3f} s:\n{log}'
+    assert largest_gap <= 10 * PUBLISH_PERIOD_S, (f'a gap of {largest_gap:.3f} s, '
+                                                  f'{gap_at:.3f} s into the window:\n{log}')
     assert statuses == [0, 0], f'exit statuses {statuses}:\n{log}'
