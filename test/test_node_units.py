@@ -77,31 +77,6 @@ def test_malformed_command_keeps_last_good_one(sim):
     np.testing.assert_array_equal(sim.sim.forces, 0.7)
 
 
-def test_lock_step_drops_the_second_answer_to_a_tick_asked_twice(context):
-    """A tick whose answer is late is asked for again; when both answers come, the second
-    (equal to the first) must not drive the next step, or the run shifts by one command."""
-    node = SimNode(context=context, parameter_overrides=[
-        Parameter('lock_step', value=True), Parameter('perturbation', value=0.0)])
-    try:
-        forces = {name: [value] * 10 for name, value in (('a', 1.0), ('b', 2.0), ('c', 3.0))}
-        raw = {name: serialize_message(conversions.forces_msg(f)) for name, f in forces.items()}
-        node._on_command(raw['a'])
-        assert node.sim.step_index == 1
-        node.anchor_wall -= 2.0  # no answer for tick 1 within the retry time
-        node._repeat_clock()
-        assert node.asked_again == 1
-        node._on_command(raw['b'])
-        assert node.sim.step_index == 2 and np.all(node.sim.forces == 2.0)
-        node._on_command(raw['b'])
-        assert node.sim.step_index == 2 and node.repeated_answers == 1
-        node._on_command(raw['c'])
-        assert node.sim.step_index == 3 and np.all(node.sim.forces == 3.0)
-        node._on_command(raw['c'])  # equal, but no tick was asked twice: it drives a step
-        assert node.sim.step_index == 4
-    finally:
-        node.destroy_node()
-
-
 def test_a_command_beyond_max_force_is_refused(sim):
     command(sim, [1.1] * 10)
     command(sim, [1e308] * 10)

@@ -282,9 +282,14 @@ def test_lock_step_asks_again_after_a_command_beyond_max_force(participant, doma
         publisher = participant.node.create_publisher(Float64MultiArray, 'link_forces', 10)
         participant.spin_until(lambda: ticks and publisher.get_subscription_count() > 0, 20.0,
                                'the first /clock tick')
+        # The refused answer goes to the first tick and, should it have crossed sim_node's
+        # reader matching, to the tick asked again as well.
         publisher.publish(conversions.forces_msg([3000.0] * 10))
         participant.spin_until(lambda: len(ticks) >= 2, 10.0, 'the tick asked again')
         assert conversions.time_ns_of(ticks[1].clock) == conversions.time_ns_of(ticks[0].clock)
+        publisher.publish(conversions.forces_msg([3000.0] * 10))
+        participant.spin_until(lambda: len(ticks) >= 3, 10.0, 'the tick asked a third time')
+        assert conversions.time_ns_of(ticks[2].clock) == conversions.time_ns_of(ticks[0].clock)
         answered = 0
         while sim.poll() is None and answered < 100:
             count = len(ticks)

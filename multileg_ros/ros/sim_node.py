@@ -184,12 +184,7 @@ class SimNode(Node):
         self.next_progress = 1
         self.started = False
         self.awaited_step = None
-        # Lock-step: a tick asked for again may be answered twice; the second answer, equal
-        # to the first, must not drive the next step.
-        self.asked_again_at = None
-        self.repeatable_answer = None
         self.asked_again = 0
-        self.repeated_answers = 0
         self.final_command_pending = False
         self.published_states = 0
         self.published_applied = 0
@@ -308,8 +303,7 @@ class SimNode(Node):
             f'published joint_states, head_pose, head_twist {self.published_states} each, '
             f'applied_forces {self.published_applied}{clock}; link_forces taken '
             f'{self.accepted_commands}, rejected {self.rejected_commands}'
-            + (f'; ticks asked again {self.asked_again}, repeated answers dropped '
-               f'{self.repeated_answers}' if self.lock_step else ''))
+            + (f'; ticks asked again {self.asked_again}' if self.lock_step else ''))
 
     def _report_progress(self):
         if 10 * self.sim.step_index >= self.next_progress * self.duration_steps:
@@ -325,7 +319,6 @@ class SimNode(Node):
         elif (not self.paused and not self.finished and not self.sim.failed
                 and waited > LOCK_STEP_RETRY_WALL):
             self.asked_again += 1
-            self.asked_again_at = self.sim.step_index
             self._await_command(again=True)
 
     def _run_fast(self):
@@ -374,10 +367,6 @@ class SimNode(Node):
         otherwise the newest one is kept and taken at the next tick (bounded work per
         command, however fast they come)."""
         if self.lock_step:
-            if self.repeatable_answer is not None and raw == self.repeatable_answer:
-                self.repeatable_answer = None
-                self.repeated_answers += 1
-                return
             self._apply_command(raw)
         else:
             self.pending_command = raw
@@ -400,8 +389,6 @@ class SimNode(Node):
         self.sim.forces = forces
         self.accepted_commands += 1
         self.last_command_step = self.sim.step_index
-        self.repeatable_answer = (bytes(raw) if self.asked_again_at == self.sim.step_index
-                                  else None)
         if self.started:
             self._publish_applied_forces()
         if self.final_command_pending:
