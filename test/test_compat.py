@@ -22,7 +22,8 @@ import pytest
 
 
 REPO = Path(__file__).resolve().parent.parent
-SOURCES = sorted((REPO / 'multileg_ros').rglob('*.py'))
+SOURCES = sorted([*(REPO / 'multileg_ros').rglob('*.py'), *(REPO / 'test').glob('*.py'),
+                  *(REPO / 'benchmarks').glob('*.py')])
 
 
 class HumbleInvalidParameterValueException(Exception):

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from scipy.integrate import trapezoid
 
 import lagrangian_reference
 from multileg_ros.core import model
@@ -100,10 +101,10 @@ def test_energy_balance_of_forced_run():
                       output_interval=0.002, perturbation=0.05, seed=2)
     powers = model.power_balance(result.q, result.qd, result.forces, params)
     net_power = powers['forcing'] - powers['drag'] - powers['damper']
-    work = np.trapezoid(net_power, result.time)
+    work = trapezoid(net_power, result.time)
     energy = mechanical_energy(result)
     assert powers['forcing'].mean() > 1.0
-    assert abs((energy[-1] - energy[0]) - work) < 1e-4 * np.trapezoid(powers['forcing'],
+    assert abs((energy[-1] - energy[0]) - work) < 1e-4 * trapezoid(powers['forcing'],
                                                                         result.time)
 
 
