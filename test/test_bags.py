@@ -21,7 +21,7 @@ from multileg_ros.ros.bags import read_run
 from multileg_ros.core.gaits import make_gait
 from multileg_ros.core.model import ChainParameters
 from multileg_ros.core.simulation import simulate
-from ros_helpers import BIN, start_console_script, stop
+from ros_helpers import BIN, Output, start_console_script, stop
 
 TYPESTORE = get_typestore(Stores.ROS2_KILTED)
 
@@ -176,10 +176,14 @@ def test_interrupted_recorder_leaves_a_whole_bag(tmp_path, domain_id, signal_num
     bag = tmp_path / 'interrupted'
     recorder = start_recorder(bag, domain_id)
     sim = start_console_script('sim_node', {'publish_rate': 100.0}, domain_id)
+    lines = Output(recorder)
     try:
-        time.sleep(4.0)
+        # The interruption comes once the recording has begun, however slow the start.
+        lines.wait_for('first message recorded on /joint_states', 60.0)
+        time.sleep(1.0)
         recorder.send_signal(signal_number)
-        output, _ = recorder.communicate(timeout=20)
+        recorder.wait(20)
+        output = lines.text()
     finally:
         stop(sim)
     assert recorder.returncode == 0, output

@@ -6,7 +6,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from ros_helpers import BIN, fresh_domain_id
+from ros_helpers import BIN, fresh_domain_id, Output
 
 
 def multileg(*args, timeout=600):
@@ -109,17 +109,20 @@ def test_demo_records_bags_and_holds_the_claims(tmp_path):
 def test_run_starts_both_nodes_and_ctrl_c_ends_all_with_exit_0(tmp_path, processes):
     import os
     import signal
-    import time
     domain = fresh_domain_id()
     process = subprocess.Popen([str(BIN / 'multileg'), 'run', '--gait', 'direct',
                                 '--real-time-factor', '5', '--domain-id', str(domain)]
                                + processes,
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                                start_new_session=True)
-    time.sleep(5.0)
+    lines = Output(process)
+    # The interruption comes once both nodes run, however slow their start.
+    lines.wait_for('[sim_node]: simulating N=10 links', 60.0)
+    lines.wait_for('[gait_node]: direct gait for 10 links', 60.0)
     assert process.poll() is None
     os.killpg(process.pid, signal.SIGINT)
-    output, _ = process.communicate(timeout=30)
+    process.wait(30)
+    output = lines.text()
     assert process.returncode == 0, output
     assert '[sim_node]: simulating N=10 links' in output
     assert '[gait_node]: direct gait for 10 links' in output
