@@ -95,8 +95,7 @@ def _bracket(text):
 
 
 def cmd_critical(args):
-    from multileg_ros.core.stability import critical_values, critical_value
-    from multileg_ros.core.study_parameters import canonical, default_value
+    from multileg_ros.core.stability import critical_values, critical_value, nearest_to_paper
     started = time.monotonic()
     fixed = _study_inputs(lambda: parse_settings(args.set))
     if args.bracket is not None:
@@ -113,9 +112,7 @@ def cmd_critical(args):
         _print_critical(result)
     print(f'critical: done in {time.monotonic() - started:.1f} s', file=sys.stderr)
     if args.json:
-        start = default_value(args.gait, canonical(args.param))
-        nearest = min(results, key=lambda result: abs(result.critical_value - start))
-        write_json(args.json, {**nearest.as_dict(),
+        write_json(args.json, {**nearest_to_paper(results).as_dict(),
                                'roots': [result.as_dict() for result in results]})
     return 0
 

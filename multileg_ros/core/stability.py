@@ -296,6 +296,12 @@ def critical_values(gait_name, name, fixed=None, steps=DEFAULT_STEPS, scan=None,
     return results, scan
 
 
+def nearest_to_paper(results):
+    """Of the roots of :func:`critical_values`, the one nearest the paper's value."""
+    start = default_value(results[0].gait, results[0].parameter)
+    return min(results, key=lambda result: abs(result.critical_value - start))
+
+
 def _confirm_bracket(floquet_at, values, low, high):
     """The scan's bracket, widened by up to three grid steps on each side until the exponent
     at the refinement's resolution changes sign in it too (a root within round-off of a grid
@@ -337,9 +343,7 @@ def critical_value(gait_name, name, bracket=None, fixed=None, steps=DEFAULT_STEP
         For a bad parameter, bracket or value, or no crossing (with the exponents seen).
     """
     if bracket is None:
-        results, _ = critical_values(gait_name, name, fixed, steps)
-        start = default_value(gait_name, canonical(name))
-        return min(results, key=lambda result: abs(result.critical_value - start))
+        return nearest_to_paper(critical_values(gait_name, name, fixed, steps)[0])
     name = require_continuous(canonical(name))
     fixed = _check_fixed(name, fixed)
     study_point(gait_name, fixed)
