@@ -171,6 +171,40 @@ def test_nothing_lost_at_1khz(tmp_path, domain_id):
     assert len(set(stamps)) == published
 
 
+def test_a_stopping_recorder_writes_what_it_has_received(tmp_path, ros_context):
+    """Messages a reliable publisher saw acknowledged are in the bag, even when the recorder
+    stops before its executor took them."""
+    from rclpy.duration import Duration
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from multileg_ros.ros.bag_recorder import BagRecorder
+    bag = tmp_path / 'stopped'
+    talker = Node('talker', context=ros_context)
+    publisher = talker.create_publisher(
+        JointState, 'joint_states', QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    recorder = BagRecorder(context=ros_context, parameter_overrides=[
+        Parameter('output', value=str(bag)), Parameter('topics', value=['joint_states'])])
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(recorder)
+    deadline = time.monotonic() + 30.0
+    while publisher.get_subscription_count() == 0:
+        assert time.monotonic() < deadline, 'the recorder never subscribed'
+        executor.spin_once(timeout_sec=0.05)
+    executor.remove_node(recorder)
+    for k in range(50):
+        msg = JointState(name=['joint1'], position=[float(k)])
+        msg.header.stamp.sec = k
+        publisher.publish(msg)
+    assert publisher.wait_for_all_acked(Duration(seconds=30.0))
+    recorder.destroy_node()
+    talker.destroy_node()
+    executor.shutdown()
+    recorded = read_bag(bag)['/joint_states']
+    assert [m.header.stamp.sec for _, m in recorded] == list(range(50))
+
+
 @pytest.mark.parametrize('signal_number', [2, 15])
 def test_interrupted_recorder_leaves_a_whole_bag(tmp_path, domain_id, signal_number):
     bag = tmp_path / 'interrupted'
@@ -314,13 +348,22 @@ def test_a_bag_for_humble_is_what_humbles_reader_opens(tmp_path, participant, do
     assert [(q['reliability'], q['durability']) for q in qos] == [(1, 1)]
     messages = humble_rosbag2.read_messages(bag, metadata)
     counted = {}
-    for topic, _, _ in messages:
+    stamps = {}
+    for topic, _, data in messages:
         counted[topic] = counted.get(topic, 0) + 1
+        if topic in ('/joint_states', '/head_pose', '/head_twist'):
+            header = TYPESTORE.deserialize_cdr(bytes(data), by_topic[topic]['type']).header
+            stamps.setdefault(topic, set()).add(header.stamp.sec * 10**9 + header.stamp.nanosec)
     assert counted == {name: t['message_count'] for name, t in by_topic.items()
                        if t['message_count']}
     assert counted['/joint_states'] >= 10
+    # The recorder may stop between the three messages of one state: a state counts when all
+    # three are in the bag.
+    whole_states = sorted(set.intersection(*stamps.values()))
+    assert len(whole_states) >= counted['/joint_states'] - 1
     run = read_run(bag)
-    assert len(run.time) == counted['/joint_states']
+    offsets_ns = np.round((run.time - run.time[0]) * 1e9).astype(np.int64)
+    assert offsets_ns.tolist() == [s - whole_states[0] for s in whole_states]
 
 
 def test_the_humble_reader_refuses_what_humble_cannot_open(tmp_path, participant, domain_id):

@@ -1,7 +1,10 @@
 """The multileg command line as a user types it; the paper's claims on its output."""
 
 import json
+import os
+import signal
 import subprocess
+import time
 
 import numpy as np
 import pytest
@@ -107,8 +110,6 @@ def test_demo_records_bags_and_holds_the_claims(tmp_path):
 
 @pytest.mark.parametrize('processes', [[], ['--one-process']], ids=['two', 'one'])
 def test_run_starts_both_nodes_and_ctrl_c_ends_all_with_exit_0(tmp_path, processes):
-    import os
-    import signal
     domain = fresh_domain_id()
     process = subprocess.Popen([str(BIN / 'multileg'), 'run', '--gait', 'direct',
                                 '--real-time-factor', '5', '--domain-id', str(domain)]
@@ -135,3 +136,63 @@ def test_run_with_duration_ends_by_itself(tmp_path, processes):
                       '--domain-id', fresh_domain_id(), *processes, timeout=120)
     assert result.returncode == 0, result.stderr
     assert 'reached duration 5 s after publishing 501 states' in result.stderr
+
+
+def process_state(pid):
+    """``(state, parent pid)`` from /proc, or None once the process is gone or a zombie."""
+    try:
+        with open(f'/proc/{pid}/stat') as stream:
+            state, parent = stream.read().rsplit(')', 1)[1].split()[:2]
+    except OSError:
+        return None
+    return None if state == 'Z' else (state, int(parent))
+
+
+def process_tree(pid):
+    """The pids of the live descendants of ``pid``."""
+    parents = {}
+    for entry in filter(str.isdigit, os.listdir('/proc')):
+        found = process_state(entry)
+        if found is not None:
+            parents[int(entry)] = found[1]
+    tree, frontier = set(), {pid}
+    while frontier:
+        frontier = {child for child, parent in parents.items() if parent in frontier}
+        tree |= frontier
+    return tree
+
+
+def wait_until_gone(pids, timeout):
+    """The pids of ``pids`` still alive after waiting up to ``timeout`` seconds for all."""
+    deadline = time.monotonic() + timeout
+    alive = set(pids)
+    while alive and time.monotonic() < deadline:
+        time.sleep(0.1)
+        alive = {pid for pid in alive if process_state(pid) is not None}
+    return alive
+
+
+@pytest.mark.parametrize('command, started', [
+    (['run', '--gait', 'direct'], '[gait_node]: direct gait for 10 links'),
+    (['demo', '--t-end', '600'], 'progress 10 %'),
+], ids=['run', 'demo'])
+def test_sigterm_to_the_command_alone_stops_the_nodes_it_started(tmp_path, command, started):
+    """A supervisor signals the command, not its process group: no node may be left behind."""
+    domain = min(fresh_domain_id(), 97)
+    if command[0] == 'demo':
+        command = command + ['--out', str(tmp_path / 'demo')]
+    process = subprocess.Popen([str(BIN / 'multileg'), *command, '--domain-id', str(domain)],
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                               start_new_session=True)
+    lines = Output(process)
+    lines.wait_for(started, 120.0)
+    nodes = process_tree(process.pid)
+    assert len(nodes) >= 2, lines.text()
+    process.send_signal(signal.SIGTERM)
+    process.wait(60)
+    left = wait_until_gone(nodes, 30.0)
+    for pid in left:
+        os.kill(pid, signal.SIGKILL)
+    assert not left, f'left running: {sorted(left)}\n{lines.text()}'
+    assert process.returncode in (0, 130), lines.text()
+    assert 'Traceback' not in lines.text()

@@ -37,8 +37,10 @@ def stamp_s(msg):
 
 
 def test_constant_gait_walks_at_f_over_cx(participant, domain_id):
-    sim = start_console_script('sim_node', {'real_time_factor': 5.0, 'publish_rate': 20.0},
-                               domain_id)
+    # At five times real time, a delivery pause of 0.2 s would pass the default command_timeout
+    # of one simulated second and zero the force: this test is about the walk, not the timeout.
+    sim = start_console_script('sim_node', {'real_time_factor': 5.0, 'publish_rate': 20.0,
+                                            'command_timeout': 20.0}, domain_id)
     gait = start_console_script('gait_node', {'gait': 'constant', 'use_sim_time': True},
                                 domain_id)
     try:
@@ -55,6 +57,7 @@ def test_constant_gait_walks_at_f_over_cx(participant, domain_id):
             if stamp_s(m) >= 15.0]
     t, x, y = np.array(late).T
     speed = np.polyfit(t, np.hypot(x, y), 1)[0]
+    assert 'command_timeout' not in sim_log
     assert speed == pytest.approx(1.1 / 0.5, rel=0.02)
     assert (sim_status, gait_status) == (0, 0), sim_log + gait_log
 

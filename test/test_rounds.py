@@ -14,7 +14,8 @@ import pytest
 
 from ros_helpers import Output, start_console_script
 
-# Run by hand with --count, 3 and 4 of 52 rounds (Jazzy, Kilted) saw one 0.34 s gap: open.
+# Run by hand with --count 25: Kilted 50 of 50, Jazzy 46 of 50 (one 0.34 s pause each, see the
+# README's 'A known pause on Jazzy').
 ROUNDS = 2
 WINDOW_S = 3.0
 PUBLISH_PERIOD_S = 0.01

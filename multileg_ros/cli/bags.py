@@ -75,8 +75,9 @@ def cmd_plot(args):
 class _GaitRun:
     """One gait of the demo: recorder, simulator and gait node on their own ROS domain."""
 
-    def __init__(self, gait, out_dir, args, domain_id):
+    def __init__(self, gait, out_dir, args, domain_id, interrupted):
         self.gait = gait
+        self.interrupted = interrupted
         self.bag = out_dir / gait
         self.args = args
         self.domain_id = domain_id
@@ -104,12 +105,14 @@ class _GaitRun:
             nodes.append(recorder)
             first = None
             try:
-                first = processes.wait_for_first_exit(nodes)
+                first = processes.wait_for_first_exit(nodes, until=self.interrupted.is_set)
             finally:
                 statuses = {sim.name: sim.wait() if first is sim else sim.stop()}
                 statuses.update({node.name: node.stop() for node in nodes[1:]})
             relay.join(5.0)
         failed = {name: status for name, status in statuses.items() if status != 0}
+        if first is None:
+            return None
         if first is not sim or failed:
             raise RuntimeError(f'{self.gait}: {first.name} stopped first '
                                f'(exit statuses {statuses}); see {self.log_path}')
@@ -136,14 +139,24 @@ def cmd_demo(args):
     base_domain = args.domain_id
     if base_domain is None:
         base_domain = int(os.environ.get('ROS_DOMAIN_ID', '0'))
-    jobs = [_GaitRun(gait, out_dir, args, base_domain + (i if args.jobs > 1 else 0))
+    interrupted = threading.Event()
+    jobs = [_GaitRun(gait, out_dir, args, base_domain + (i if args.jobs > 1 else 0),
+                     interrupted)
             for i, gait in enumerate(gaits.GAIT_NAMES)]
     started = time.monotonic()
     print(f'recording {len(jobs)} gaits to {out_dir} (t = 0 ... {args.t_end:g}, lock-step, '
           f'{args.jobs} at a time)', file=sys.stderr)
     try:
         with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-            bags = list(pool.map(lambda job: job(), jobs))
+            futures = [pool.submit(job) for job in jobs]
+            try:
+                bags = [future.result() for future in futures]
+            except KeyboardInterrupt:
+                # The gaits that run stop their nodes; the others do not start.
+                interrupted.set()
+                for future in futures:
+                    future.cancel()
+                raise
     except RuntimeError as error:
         raise UsageError(str(error)) from None
     print(f'recorded in {time.monotonic() - started:.1f} s', file=sys.stderr)

@@ -3,6 +3,7 @@
 Every sub-command reports a bad argument or input as one line on stderr and exits 2.
 """
 
+import signal
 import sys
 
 from multileg_ros.cli import bags, offline, ros, studies
@@ -22,6 +23,8 @@ def build_parser():
 
 def main(argv=None):
     parser = build_parser()
+    # A supervisor's SIGTERM ends a command as Ctrl-C does: the nodes it started are stopped.
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
     try:
         args = parser.parse_args(argv)
         return args.handler(args)

@@ -118,12 +118,15 @@ def stop_all(nodes, timeout=10.0):
     return statuses
 
 
-def wait_for_first_exit(nodes, poll_interval=0.1, deadline=None):
-    """Block until one of ``nodes`` exits (or ``deadline`` on the monotonic clock passes)."""
+def wait_for_first_exit(nodes, poll_interval=0.1, deadline=None, until=None):
+    """Block until one of ``nodes`` exits and return it; None once ``deadline`` on the
+    monotonic clock has passed or ``until()`` is true."""
     while True:
         for node in nodes:
             if node.poll() is not None:
                 return node
         if deadline is not None and time.monotonic() > deadline:
+            return None
+        if until is not None and until():
             return None
         time.sleep(poll_interval)

@@ -132,12 +132,28 @@ class BagRecorder(Node):
             message_class(type_name), topic, write, _matching_qos(publishers), raw=True)
         self.waiting.remove(topic)
 
+    def _write_received(self):
+        """Write what the readers hold already: a reliable publisher counts those messages as
+        delivered (a sim_node that ends waits for exactly that), so a stop must not lose
+        them.  At most one reader depth a topic, should the publishers outrun the loop."""
+        for subscription in self.subscriptions_by_topic.values():
+            for _ in range(DEPTH):
+                with subscription.handle:
+                    taken = subscription.handle.take_message(subscription.msg_type,
+                                                             subscription.raw)
+                if taken is None:
+                    break
+                subscription.callback(taken[0])
+
     def destroy_node(self):
-        """Unsubscribe, then close the bag (metadata written) before the node goes.
+        """Write what was received, unsubscribe, then close the bag (metadata written)
+        before the node goes.
 
         Readers that stay matched while the bag is being closed stop taking messages, which
         held up the publishers of a fast sim_node for a few hundred milliseconds.
         """
+        if getattr(self, 'writer', None) is not None and self.context.ok():
+            self._write_received()
         for subscription in getattr(self, 'subscriptions_by_topic', {}).values():
             self.destroy_subscription(subscription)
         if getattr(self, 'writer', None) is not None:

@@ -1,6 +1,7 @@
 """The common ``main()`` of the nodes: init, spin, clean shutdown on Ctrl-C or SIGTERM."""
 
 import gc
+import os
 import signal
 import sys
 
@@ -46,7 +47,6 @@ def make_executor(context=None, kind=None):
     stopped for good in some runs, and a gait_node spun in ``executor.shutdown()`` after
     SIGINT (see the README's section on executors).
     """
-    import os
     kind = kind or os.environ.get(EXECUTOR_VARIABLE, 'single')
     if kind == 'events':
         try:
