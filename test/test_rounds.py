@@ -5,6 +5,11 @@ in the test process.  Once the gait's forces are applied, the listener counts jo
 a window; then both nodes get SIGINT.  A round passes when at least 95 % of the states due in
 the window arrive, no gap between arrivals (the window's ends included) exceeds 10 publish
 periods, and both processes exit 0 within 5 s.
+
+One failure has a known signature and an open cause (the README's "A known pause"): every
+state arrives, but once in the window they all arrive 0.33-0.35 s late.  A round whose only
+fault is that one pause is reported as an expected failure (``x``, with the pause's size),
+never as a pass; any other gap over 10 periods, a shortfall, or a late exit fails.
 """
 
 import gc
@@ -14,17 +19,18 @@ import pytest
 
 from ros_helpers import Output, start_console_script
 
-# Run by hand with --count 25: Kilted 50 of 50, Jazzy 46 of 50 (one 0.34 s pause each, see the
-# README's 'A known pause on Jazzy').
+# Run by hand with --count 25: Kilted 50 of 50, Jazzy 46 of 50 (one known pause each).
 ROUNDS = 2
 WINDOW_S = 3.0
 PUBLISH_PERIOD_S = 0.01
 EXIT_TIMEOUT_S = 5.0
+KNOWN_PAUSE_S = (0.30, 0.37)
 
 
-def count_states(participant, window_s):
-    """Arrival times of joint_states during ``window_s`` seconds from the moment the gait's
-    forces are first applied, on the monotonic clock, with the window's start and end."""
+def count_states(participant, window_s, after_s=KNOWN_PAUSE_S[1]):
+    """Arrival times of joint_states from the moment the gait's forces are first applied until
+    ``after_s`` beyond a window of ``window_s`` seconds, on the monotonic clock, with the
+    window's start and end."""
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
     qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
@@ -43,9 +49,10 @@ def count_states(participant, window_s):
         start = time.monotonic()
         participant.spin_for(window_s)
         end = time.monotonic()
+        participant.spin_for(after_s)
     finally:
         gc.enable()
-    return [t for t in arrivals if start <= t <= end], start, end
+    return [t for t in arrivals if t >= start], start, end
 
 
 @pytest.mark.parametrize('round_index', range(ROUNDS))
@@ -55,7 +62,7 @@ def test_states_flow_under_a_gait_and_both_nodes_exit_on_sigint(participant, dom
     gait = start_console_script('gait_node', {'gait': 'direct'}, domain_id)
     outputs = [Output(sim), Output(gait)]
     try:
-        arrivals, start, end = count_states(participant, WINDOW_S)
+        arrivals_and_after, start, end = count_states(participant, WINDOW_S)
     finally:
         interrupted = time.monotonic()
         for process in (sim, gait):
@@ -68,12 +75,60 @@ def test_states_flow_under_a_gait_and_both_nodes_exit_on_sigint(participant, dom
         except Exception:
             process.kill()
             pytest.fail(f'no exit within {EXIT_TIMEOUT_S} s of SIGINT:\n{output.text()}')
-    due = (end - start) / PUBLISH_PERIOD_S
-    edges = [start] + arrivals + [end]
-    gaps = [(b - a, a - start) for a, b in zip(edges[:-1], edges[1:])]
-    largest_gap, gap_at = max(gaps)
     log = ''.join(output.text() for output in outputs)
-    assert len(arrivals) >= 0.95 * due, f'{len(arrivals)} of {due:.0f} states arrived:\n{log}'
-    assert largest_gap <= 10 * PUBLISH_PERIOD_S, (f'a gap of {largest_gap:.3f} s, '
-                                                  f'{gap_at:.3f} s into the window:\n{log}')
     assert statuses == [0, 0], f'exit statuses {statuses}:\n{log}'
+    verdict, detail = judge_arrivals(arrivals_and_after, start, end)
+    if verdict == 'known pause':
+        pytest.xfail(detail)
+    assert verdict == 'pass', f'{detail}:\n{log}'
+
+
+def judge_arrivals(arrivals_and_after, start, end, period=PUBLISH_PERIOD_S):
+    """``('pass' | 'known pause' | 'fail', what was seen)`` for the arrival times of a window
+    from ``start`` to ``end`` and of the moments after it."""
+    due = (end - start) / period
+    arrivals = [t for t in arrivals_and_after if start <= t <= end]
+    edges = [start] + arrivals + [end]
+    largest_gap, gap_at = max((b - a, a - start) for a, b in zip(edges[:-1], edges[1:]))
+    if len(arrivals) >= 0.95 * due and largest_gap <= 10 * period:
+        return 'pass', f'{len(arrivals)} of {due:.0f} states, largest gap {largest_gap:.3f} s'
+    # The known pause, also where it crosses the window's end: the one long gap between
+    # arrivals, the states it held arriving in a burst at its end.
+    edges = [start] + [t for t in arrivals_and_after if t >= start]
+    pauses = [(a, b) for a, b in zip(edges[:-1], edges[1:]) if b - a > 10 * period and a < end]
+    if len(pauses) == 1:
+        (paused, resumed), = pauses
+        held = (min(resumed, end) - paused) / period
+        held_past_end = held if resumed > end else 0.0
+        burst = sum(1 for t in arrivals_and_after if resumed <= t <= resumed + 0.1)
+        if (KNOWN_PAUSE_S[0] <= resumed - paused <= KNOWN_PAUSE_S[1]
+                and len(arrivals) + held_past_end >= 0.95 * due and burst >= 0.9 * held):
+            return 'known pause', (f'the known pause: {resumed - paused:.3f} s, '
+                                   f'{paused - start:.3f} s into the window')
+    if len(arrivals) < 0.95 * due:
+        return 'fail', f'{len(arrivals)} of {due:.0f} states arrived'
+    return 'fail', f'a gap of {largest_gap:.3f} s, {gap_at:.3f} s into the window'
+
+
+def steady(start, end, period=PUBLISH_PERIOD_S):
+    return [start + period * (k + 0.5) for k in range(int(round((end - start) / period)))]
+
+
+def held(arrivals, paused, resumed):
+    """``arrivals`` with those in ``[paused, resumed)`` arriving at ``resumed`` instead."""
+    return sorted(resumed if paused <= t < resumed else t for t in arrivals)
+
+
+@pytest.mark.parametrize('arrivals, verdict', [
+    (steady(0.0, 3.37), 'pass'),
+    (held(steady(0.0, 3.37), 1.0, 1.34), 'known pause'),
+    (held(steady(0.0, 3.37), 2.8, 3.14), 'known pause'),
+    (held(steady(0.0, 3.37), 1.0, 1.2), 'fail'),
+    (held(held(steady(0.0, 3.37), 0.5, 0.84), 2.0, 2.34), 'fail'),
+    ([t for t in steady(0.0, 3.37) if not 1.0 <= t < 1.34], 'fail'),
+    ([t for t in steady(0.0, 3.37) if not 2.8 <= t < 3.14], 'fail'),
+    (held(steady(0.0, 3.37), 1.0, 1.6), 'fail'),
+], ids=['steady', 'pause inside', 'pause over the end', 'short stall', 'two pauses',
+        'states lost in a pause', 'states lost at the end', 'long stall'])
+def test_only_the_known_pause_is_an_expected_failure(arrivals, verdict):
+    assert judge_arrivals(arrivals, 0.0, 3.0)[0] == verdict
