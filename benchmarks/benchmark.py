@@ -327,6 +327,12 @@ def bench_publish_jitter(seconds, executor):
                            f'(median {np.median(error_ms):.3f} ms)')
 
 
+def cpu_seconds(pid):
+    """User plus system CPU time [s] that process ``pid`` has used so far (Linux)."""
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
 def bench_flood(seconds=5.0):
     """sim_node at real time under a flood of link_forces from other processes, as fast as
     rclpy publishes: the 100 Hz states counted by arrival at this process."""
@@ -370,6 +376,7 @@ def bench_flood(seconds=5.0):
                 while not all(lines):
                     probe.spin_once(timeout_sec=0.01)
                 start = time.monotonic()
+                sim_cpu_at_start = cpu_seconds(sim.pid)
                 while time.monotonic() - start < 1.0:
                     probe.spin_once(timeout_sec=0.01)
                 asked = time.monotonic()
@@ -380,6 +387,7 @@ def bench_flood(seconds=5.0):
                 while any(process.poll() is None for process in flood):
                     probe.spin_once(timeout_sec=0.01)
                 end = time.monotonic()
+                sim_cpu = (cpu_seconds(sim.pid) - sim_cpu_at_start) / (end - start)
                 for reader in readers:
                     reader.join(10.0)
                 sent = sum(int(out[1].split()[1]) for out in lines)
@@ -396,7 +404,8 @@ def bench_flood(seconds=5.0):
             row(f'flood, {kind}, {flooders} flooder(s)', '', None, 100 * share, '%', 100 * share,
                 95, note=f'{len(window)} of {due:.0f} states arrived; p99 gap '
                          f'{np.percentile(gaps, 99):.1f} ms (target <= 20); ~/pause '
-                         f'{answered_ms:.1f} ms; {sent / seconds:.0f} commands/s')
+                         f'{answered_ms:.1f} ms; {sent / seconds:.0f} commands/s; sim_node CPU '
+                         f'{100 * sim_cpu:.0f} %')
 
 
 def main():
@@ -406,6 +415,7 @@ def main():
     parser.add_argument('--quick', action='store_true', help='fewer repetitions')
     parser.add_argument('--no-ros', action='store_true', help='skip the node cases')
     parser.add_argument('--ros-only', action='store_true', help='only the node cases')
+    parser.add_argument('--flood-only', action='store_true', help='only the flood rows')
     args = parser.parse_args()
     print(f'machine: {os.cpu_count()} cores, {platform.machine()}, Python '
           f'{platform.python_version()}; numpy {np.__version__}, scipy {scipy.__version__}, '
@@ -414,6 +424,9 @@ def main():
     check_baseline()
     print(f'{"case":<44} {"baseline":<22} {"base":>10} {"project":>10} {"unit":<4} '
           f'{"ratio":>8} {"target":>8} verdict')
+    if args.flood_only:
+        bench_flood()
+        return
     if not args.ros_only:
         bench_rhs(args.quick)
         bench_reproduction_integration(args.full)

@@ -3,6 +3,7 @@
 import itertools
 import os
 from pathlib import Path
+import signal
 import subprocess
 import sys
 import threading
@@ -45,11 +46,24 @@ def start_console_script(name, parameters, domain_id, extra_args=()):
     executable = BIN / name
     assert executable.exists(), f'{executable} is not installed'
     command = [str(executable)] + parameter_arguments(parameters) + list(extra_args)
-    process = subprocess.Popen(command, env=ros_environment(domain_id),
+    # A process that hangs can be asked where: SIGABRT prints every thread's Python stack.
+    env = dict(ros_environment(domain_id), PYTHONFAULTHANDLER='1')
+    process = subprocess.Popen(command, env=env,
                                stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                                stderr=subprocess.STDOUT, text=True)
     STARTED.append(process)
     return process
+
+
+def kill_showing_stacks(process, output):
+    """Kill a process that did not exit, first having it print where its threads are
+    (faulthandler on SIGABRT); returns its output."""
+    process.send_signal(signal.SIGABRT)
+    try:
+        process.wait(10.0)
+    except subprocess.TimeoutExpired:
+        process.kill()
+    return output.text()
 
 
 def kill_leftovers():
@@ -68,8 +82,12 @@ def stop(process, timeout=15.0):
     try:
         output, _ = process.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
-        process.kill()
-        output, _ = process.communicate()
+        process.send_signal(signal.SIGABRT)  # faulthandler: where its threads are
+        try:
+            output, _ = process.communicate(timeout=10.0)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            output, _ = process.communicate()
         pytest.fail(f'process did not stop on SIGINT:\n{output}')
     return process.returncode, output
 

@@ -1,9 +1,11 @@
 """The node classes in-process: parameter validation, command handling, conversions."""
 
 import math
+import time
 
 import numpy as np
 import pytest
+from rclpy.duration import Duration
 from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 
@@ -33,6 +35,36 @@ def command(sim, forces):
     """Send ``forces`` as a serialized link_forces command and let the next tick take it."""
     sim._on_command(serialize_message(conversions.forces_msg(forces)))
     sim._apply_pending_command()
+
+
+def test_a_flood_of_commands_wakes_no_callback_and_the_tick_takes_the_newest(sim, context):
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from std_msgs.msg import Float64MultiArray
+    from multileg_ros.ros.sim_node import COMMAND_QOS
+    dispatched = []
+    sim.command_sub.callback = dispatched.append
+    sender = Node('sender', context=context)
+    publisher = sender.create_publisher(Float64MultiArray, 'link_forces', COMMAND_QOS)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(sim)
+    deadline = time.monotonic() + 30.0
+    while publisher.get_subscription_count() == 0 and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.01)
+    for k in range(1, 501):
+        publisher.publish(conversions.forces_msg([0.001 * k] * 10))
+    publisher.wait_for_all_acked(Duration(seconds=10.0))
+    for _ in range(20):
+        executor.spin_once(timeout_sec=0.01)
+    assert dispatched == [] and sim.accepted_commands == 0
+    sim._apply_pending_command()
+    assert sim.accepted_commands == 1
+    np.testing.assert_array_equal(sim.sim.forces, 0.5)
+    sim._apply_pending_command()
+    assert sim.accepted_commands == 1
+    executor.remove_node(sim)
+    executor.shutdown()
+    sender.destroy_node()
 
 
 @pytest.mark.parametrize('name, value, reason', [

@@ -13,11 +13,12 @@ never as a pass; any other gap over 10 periods, a shortfall, or a late exit fail
 """
 
 import gc
+import subprocess
 import time
 
 import pytest
 
-from ros_helpers import Output, start_console_script
+from ros_helpers import kill_showing_stacks, Output, start_console_script
 
 # Run by hand with --count 25: Kilted 50 of 50, Jazzy 46 of 50 (one known pause each).
 ROUNDS = 2
@@ -72,9 +73,9 @@ def test_states_flow_under_a_gait_and_both_nodes_exit_on_sigint(participant, dom
         remaining = max(0.0, interrupted + EXIT_TIMEOUT_S - time.monotonic())
         try:
             statuses.append(process.wait(remaining))
-        except Exception:
-            process.kill()
-            pytest.fail(f'no exit within {EXIT_TIMEOUT_S} s of SIGINT:\n{output.text()}')
+        except subprocess.TimeoutExpired:
+            pytest.fail(f'no exit within {EXIT_TIMEOUT_S} s of SIGINT:\n'
+                        + kill_showing_stacks(process, output))
     log = ''.join(output.text() for output in outputs)
     assert statuses == [0, 0], f'exit statuses {statuses}:\n{log}'
     verdict, detail = judge_arrivals(arrivals_and_after, start, end)

@@ -13,7 +13,7 @@ import time
 
 import pytest
 
-from ros_helpers import Output, start_console_script
+from ros_helpers import kill_showing_stacks, Output, start_console_script
 
 ROUNDS = 6
 ABOVE_INFO = re.compile(r'\[(WARN|ERROR|FATAL)\]|Traceback|terminate called|Aborted|'
@@ -28,8 +28,8 @@ def interrupt_and_check(processes, signal_number, outputs):
         try:
             status = process.wait(15.0)
         except subprocess.TimeoutExpired:
-            process.kill()
-            pytest.fail(f'no exit within 15 s of {signal_number!r}:\n{output.text()}')
+            pytest.fail(f'no exit within 15 s of {signal_number!r}:\n'
+                        + kill_showing_stacks(process, output))
         text = output.text()
         assert status == 0, f'exit {status} on {signal.Signals(signal_number).name}:\n{text}'
         bad = [line for line in text.splitlines() if ABOVE_INFO.search(line)]

@@ -23,7 +23,7 @@ from rosbags.typesys import get_typestore
 from multileg_ros.ros import node_parameters
 from multileg_ros.ros.bags import LABEL_KEY
 from multileg_ros.ros.distributions import bag_format, DISTRIBUTIONS, running_distribution
-from multileg_ros.ros.node_main import run_node, STEADY_CLOCK
+from multileg_ros.ros.node_main import run_node, STEADY_CLOCK, take_held
 from multileg_ros.ros.node_parameters import ParameterSpec
 
 NODE_NAME = 'bag_recorder'
@@ -137,13 +137,8 @@ class BagRecorder(Node):
         delivered (a sim_node that ends waits for exactly that), so a stop must not lose
         them.  At most one reader depth a topic, should the publishers outrun the loop."""
         for subscription in self.subscriptions_by_topic.values():
-            for _ in range(DEPTH):
-                with subscription.handle:
-                    taken = subscription.handle.take_message(subscription.msg_type,
-                                                             subscription.raw)
-                if taken is None:
-                    break
-                subscription.callback(taken[0])
+            for message in take_held(subscription, DEPTH):
+                subscription.callback(message)
 
     def destroy_node(self):
         """Write what was received, unsubscribe, then close the bag (metadata written)

@@ -6,6 +6,7 @@ import signal
 import sys
 
 import rclpy
+from rclpy.callback_groups import CallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -29,6 +30,35 @@ def publisher_without_event_handlers(node, msg_type, topic, qos):
         from rclpy.qos_event import PublisherEventCallbacks
     return node.create_publisher(msg_type, topic, qos, event_callbacks=PublisherEventCallbacks(
         use_default_callbacks=False))
+
+
+class PolledCallbackGroup(CallbackGroup):
+    """Entities that rclpy's Python executors never wait on: their node takes from them
+    itself, with :func:`take_held`, when it wants to.
+
+    A subscription in this group costs the executor nothing per message, however fast the
+    messages come; they wait in the reader's history (its QoS depth) until taken.
+    """
+
+    def can_execute(self, entity):
+        return False
+
+    def beginning_execution(self, entity):
+        return False
+
+    def ending_execution(self, entity):
+        pass
+
+
+def take_held(subscription, limit):
+    """Take up to ``limit`` messages that ``subscription``'s reader already holds, oldest
+    first, without waiting (the call rclpy's executor and ``wait_for_message`` make)."""
+    for _ in range(limit):
+        with subscription.handle:
+            taken = subscription.handle.take_message(subscription.msg_type, subscription.raw)
+        if taken is None:
+            return
+        yield taken[0]
 
 
 START_ERRORS = (ValueError, KeyError, FileNotFoundError, InvalidParameterValueException,

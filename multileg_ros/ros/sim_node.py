@@ -16,8 +16,8 @@ from visualization_msgs.msg import MarkerArray
 
 from multileg_ros.ros import conversions, node_parameters
 from multileg_ros.core.model import ChainParameters
-from multileg_ros.ros.node_main import (publisher_without_event_handlers, run_node,
-                                        STEADY_CLOCK)
+from multileg_ros.ros.node_main import (PolledCallbackGroup, publisher_without_event_handlers,
+                                        run_node, STEADY_CLOCK, take_held)
 from multileg_ros.ros.node_parameters import ParameterSpec
 from multileg_ros.ros.urdf import chain_urdf, joint_names, link_names
 from multileg_ros.core.simulator import ChainSimulator
@@ -166,9 +166,13 @@ class SimNode(Node):
         # One message per topic, refilled before each publish.
         self.joint_msg, self.applied_msg = JointState(), JointState()
         self.pose_msg, self.twist_msg, self.clock_msg = PoseStamped(), TwistStamped(), Clock()
-        # Serialized commands: a callback costs the same whatever a sender puts in them.
-        self.create_subscription(Float64MultiArray, 'link_forces', self._on_command,
-                                 COMMAND_QOS, raw=True)
+        # Serialized commands: a callback costs the same whatever a sender puts in them.  In
+        # lock-step a command drives the next steps at once; otherwise the executor never
+        # wakes for one: each tick takes the newest from the reader (of depth 1), so a flood
+        # of commands costs the node nothing.
+        self.command_sub = self.create_subscription(
+            Float64MultiArray, 'link_forces', self._on_command, COMMAND_QOS, raw=True,
+            callback_group=None if self.lock_step else PolledCallbackGroup())
         self.pending_command = None
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.create_service(SetBool, '~/pause', self._on_pause)
@@ -363,16 +367,20 @@ class SimNode(Node):
 
     # -- callbacks --------------------------------------------------------------------------
     def _on_command(self, raw):
-        """A serialized link_forces command: in lock-step it drives the next steps at once;
-        otherwise the newest one is kept and taken at the next tick (bounded work per
-        command, however fast they come)."""
+        """A serialized link_forces command dispatched by the executor: in lock-step it drives
+        the next steps at once; otherwise (an executor that ignores the polled group) the
+        newest one is kept for the next tick."""
         if self.lock_step:
             self._apply_command(raw)
         else:
             self.pending_command = raw
 
     def _apply_pending_command(self):
+        """At a tick: apply the newest command received since the last one."""
         raw, self.pending_command = self.pending_command, None
+        held = list(take_held(self.command_sub, COMMAND_QOS.depth + 1))
+        if held:
+            raw = held[-1]
         if raw is not None:
             self._apply_command(raw)
 
