@@ -32,9 +32,32 @@ BIN = scripts_directory()
 _domain_counter = itertools.count()
 
 
+def domains_in_use():
+    """The ROS_DOMAIN_IDs of processes that were running when the suite started (a node a user
+    or an earlier run left running would be heard by the tests on its domain)."""
+    in_use = set()
+    for environ in Path('/proc').glob('[0-9]*/environ'):
+        try:
+            variables = environ.read_bytes().split(b'\0')
+        except OSError:
+            continue
+        for variable in variables:
+            if variable.startswith(b'ROS_DOMAIN_ID='):
+                in_use.add(variable[len(b'ROS_DOMAIN_ID='):].decode(errors='replace'))
+    return in_use
+
+
+_DOMAINS_IN_USE = domains_in_use()
+
+
 def fresh_domain_id():
-    """A ROS_DOMAIN_ID of this test alone (parallel pytest processes differ by pid)."""
-    return 1 + (os.getpid() * 13 + next(_domain_counter)) % 100
+    """A ROS_DOMAIN_ID of this test alone (parallel pytest processes differ by pid), none
+    that a process running at the suite's start uses."""
+    for _ in range(100):
+        domain_id = 1 + (os.getpid() * 13 + next(_domain_counter)) % 100
+        if str(domain_id) not in _DOMAINS_IN_USE:
+            return domain_id
+    raise RuntimeError(f'ROS_DOMAIN_IDs 1-100 are all in use: {sorted(_DOMAINS_IN_USE)}')
 
 
 # Every process a test starts, so that one left running by a failed test is ended.

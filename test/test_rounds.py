@@ -106,9 +106,10 @@ def judge_arrivals(arrivals_and_after, start, end, period=PUBLISH_PERIOD_S):
                 and len(arrivals) + held_past_end >= 0.95 * due and burst >= 0.9 * held):
             return 'known pause', (f'the known pause: {resumed - paused:.3f} s, '
                                    f'{paused - start:.3f} s into the window')
-    if len(arrivals) < 0.95 * due:
-        return 'fail', f'{len(arrivals)} of {due:.0f} states arrived'
-    return 'fail', f'a gap of {largest_gap:.3f} s, {gap_at:.3f} s into the window'
+    pauses = ', '.join(f'{b - a:.3f} s from {a - start:.3f} s' for a, b in pauses)
+    return 'fail', (f'{len(arrivals)} of {due:.0f} states arrived, largest gap {largest_gap:.3f} '
+                    f's at {gap_at:.3f} s into the window; gaps over 10 periods counting the '
+                    f'{KNOWN_PAUSE_S[1]} s after it: {pauses or "none"}')
 
 
 def steady(start, end, period=PUBLISH_PERIOD_S):
