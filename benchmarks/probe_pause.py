@@ -14,7 +14,6 @@ the listener's process was late.  The README's "A known pause" quotes its rounds
 
 import argparse
 import json
-import os
 from pathlib import Path
 import signal
 import subprocess
@@ -28,6 +27,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from sensor_msgs.msg import JointState
 
+from multileg_ros.cli.processes import ros_environment
+
 BIN = Path(sys.executable).parent
 TOPICS = {'joint_states': JointState, 'head_pose': PoseStamped, 'head_twist': TwistStamped,
           'applied_forces': JointState}
@@ -35,8 +36,7 @@ LONG_GAP_NS = 100_000_000
 
 
 def run_round(domain_id, window_s, with_gait):
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
-    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    env = ros_environment(domain_id)
     context = Context()
     rclpy.init(context=context, domain_id=domain_id)
     node = rclpy.create_node('pause_probe', context=context)
@@ -80,9 +80,8 @@ def run_round(domain_id, window_s, with_gait):
     context.try_shutdown()
     states = [record for record in records['joint_states'] if record[3] >= start]
     gaps = []
-    for before, after in zip(states[:-1], states[1:]):
+    for first_after, (before, after) in enumerate(zip(states[:-1], states[1:]), start=1):
         if after[3] - before[3] > LONG_GAP_NS:
-            first_after = states.index(after)
             gaps.append({
                 'at_s_from_sim_start': round((before[3] - sim_started) / 1e9, 3),
                 'length_s': round((after[3] - before[3]) / 1e9, 3),

@@ -78,14 +78,20 @@ def start_console_script(name, parameters, domain_id, extra_args=()):
     return process
 
 
-def kill_showing_stacks(process, output):
-    """Kill a process that did not exit, first having it print where its threads are
-    (faulthandler on SIGABRT); returns its output."""
+def abort_showing_stacks(process):
+    """End a process that did not exit, first having it print where its threads are
+    (faulthandler on SIGABRT), then killing it if that did not end it."""
     process.send_signal(signal.SIGABRT)
     try:
         process.wait(10.0)
     except subprocess.TimeoutExpired:
         process.kill()
+        process.wait()
+
+
+def kill_showing_stacks(process, output):
+    """:func:`abort_showing_stacks`; returns the output that ``output`` collected."""
+    abort_showing_stacks(process)
     return output.text()
 
 
@@ -105,12 +111,8 @@ def stop(process, timeout=15.0):
     try:
         output, _ = process.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
-        process.send_signal(signal.SIGABRT)  # faulthandler: where its threads are
-        try:
-            output, _ = process.communicate(timeout=10.0)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            output, _ = process.communicate()
+        abort_showing_stacks(process)
+        output, _ = process.communicate()
         pytest.fail(f'process did not stop on SIGINT:\n{output}')
     return process.returncode, output
 

@@ -7,9 +7,10 @@ the window arrive, no gap between arrivals (the window's ends included) exceeds 
 periods, and both processes exit 0 within 5 s.
 
 One failure has a known signature and an open cause (the README's "A known pause"): every
-state arrives, but once in the window they all arrive 0.33-0.35 s late.  A round whose only
-fault is that one pause is reported as an expected failure (``x``, with the pause's size),
-never as a pass; any other gap over 10 periods, a shortfall, or a late exit fails.
+state arrives, but once in the window they all arrive 0.30-0.37 s late (``KNOWN_PAUSE_S``).
+A round whose only fault is that one pause is reported as an expected failure (``x``, with
+the pause's size), never as a pass; any other gap over 10 periods, a shortfall, or a late
+exit fails.
 """
 
 import gc
