@@ -78,15 +78,14 @@ def test_dormand_prince_is_solve_ivp_rk45_per_body(rtol, atol, tolerance):
     state0 = initial_state(params, perturbation=1e-3)
     states0 = np.tile(state0, (3, 1))
     out = np.empty((len(time), 3, state0.size))
-    status = np.empty(3, dtype=np.int64)
-    evaluations = np.empty(3, dtype=np.int64)
-    integrators.dopri_batch(states0, wave_array(gait_list), 0.0, time, rtol, atol,
-                            params.physical, out, status, evaluations)
-    assert not status.any()
+    outcome = integrators.BatchOutcome.empty(3)
+    integrators.dopri_batch(states0, wave_array(gait_list), np.tile(params.physical, (3, 1)),
+                            0.0, time, rtol, atol, out, *outcome.arrays())
+    assert not outcome.status.any() and np.isnan(outcome.failed_time).all()
     for body, gait in enumerate(gait_list):
         scipy_run = solve_ivp(wave_rhs(gait, params), (0.0, time[-1]), state0, method='RK45',
                               t_eval=time, rtol=rtol, atol=atol)
-        assert evaluations[body] == scipy_run.nfev
+        assert outcome.evaluations[body] == scipy_run.nfev
         np.testing.assert_allclose(out[:, body], scipy_run.y.T, rtol=0, atol=tolerance)
 
 
@@ -156,3 +155,33 @@ def test_non_finite_run_is_an_error_naming_the_body():
         simulate_batch(params, gait_list, 5.0)
     with pytest.raises(RuntimeError, match='body 1 failed'):
         simulate_many(params, gait_list, 5.0)
+
+
+@pytest.mark.parametrize('method', ['rk4', 'RK45'])
+def test_a_body_that_turns_non_finite_is_named_with_its_time_and_first_bad_coordinate(method):
+    from multileg_ros.core.simulation import integrate_waves, sample_times
+    from multileg_ros.core.simulator import ChainSimulator
+    params = ChainParameters(n_links=5)
+    runaway = make_gait('constant', offset=1e306)
+    gait_list = [make_gait('direct'), runaway]
+    states0 = np.tile(initial_state(params, perturbation=1e-3), (2, 1))
+    time = sample_times(5.0, 0.1)
+    with pytest.raises(RuntimeError) as raised:
+        integrate_waves(params, gait_list, states0, time, method, step=0.01)
+    message = str(raised.value)
+    assert message.startswith('integration of body 1 failed: the state became non-finite at t =')
+    # The same run stepped one RK4 step at a time by the simulator, a separate code path.
+    stepper = ChainSimulator(params, 0.01, perturbation=1e-3)
+    stepper.set_forces(runaway.forces(0.0, 5))
+    while stepper.advance(1):
+        pass
+    if method == 'rk4':
+        assert message.endswith(f'(first {stepper.failed_coordinate()})')
+    else:
+        assert '(first ' in message
+    states, outcome = integrate_waves(params, gait_list[:1], states0[:1], time, method,
+                                      step=0.01, with_outcome=True)
+    # RK4: four evaluations per step; Dormand-Prince's count is held to solve_ivp's above.
+    assert outcome.evaluations[0] == 4 * 500 or method == 'RK45'
+    assert outcome.evaluations[0] > 0 and outcome.status[0] == 0
+    assert np.isnan(outcome.failed_time[0]) and outcome.bad_coordinate[0] == -1

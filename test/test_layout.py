@@ -63,3 +63,55 @@ def test_cli_subcommands_import_the_shared_helpers_not_main():
     for name, targets in graph.items():
         if name.startswith('multileg_ros.cli.') and name != 'multileg_ros.cli.main':
             assert 'multileg_ros.cli.main' not in targets, name
+
+
+def top_level_imports(path):
+    """Every module ``path`` imports at its top level (not inside functions)."""
+    found = set()
+    for node in ast.parse(path.read_text()).body:
+        if isinstance(node, ast.Import):
+            found.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            found.add(node.module)
+    return found
+
+
+def test_bag_reading_imports_no_ros_package():
+    """Bags are read with rosbags alone: what ros/bags.py imports at its top, and what that
+    imports in turn, holds no rclpy and no message package."""
+    seen, pending = set(), ['multileg_ros.ros.bags']
+    while pending:
+        name = pending.pop()
+        seen.add(name)
+        path = PACKAGE.parent / (name.replace('.', '/') + '.py')
+        for target in top_level_imports(path):
+            root = target.split('.')[0]
+            assert root != 'rclpy' and not root.endswith(('_msgs', '_interfaces')), (name,
+                                                                                      target)
+            if target.startswith('multileg_ros.') and target not in seen:
+                module_path = PACKAGE.parent / (target.replace('.', '/') + '.py')
+                if module_path.exists():
+                    pending.append(target)
+    assert 'multileg_ros.ros.stamps' in seen and 'multileg_ros.core.model' in seen
+
+
+def test_sim_node_steps_the_body_only_through_the_run_schedule():
+    """The schedule of a run lives in core/stepping.py: sim_node neither advances the
+    simulator itself nor keeps the schedule's state."""
+    tree = ast.parse((PACKAGE / 'ros' / 'sim_node.py').read_text())
+    calls = {node.func.attr for node in ast.walk(tree)
+             if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)}
+    assigned = {target.attr for node in ast.walk(tree) if isinstance(node, ast.Assign)
+                for target in node.targets if isinstance(target, ast.Attribute)}
+    assert 'advance' not in calls and {'steps', 'paced', 'fast', 'command_steps'} <= calls
+    assert not assigned & {'anchor_wall', 'anchor_step', 'last_command_step', 'finished',
+                           'awaited_step', 'next_progress', 'duration_steps', 'paused'}
+
+
+def test_moved_modules_only_hand_on_the_new_ones():
+    """core/stability.py defines nothing: it imports the modules that replaced it."""
+    tree = ast.parse((PACKAGE / 'core' / 'stability.py').read_text())
+    assert not [node for node in tree.body
+                if isinstance(node, (ast.FunctionDef, ast.ClassDef))]
+    assert top_level_imports(PACKAGE / 'core' / 'stability.py') >= {
+        'multileg_ros.core.critical', 'multileg_ros.core.continuation'}

@@ -87,9 +87,9 @@ def test_sim_node_accepts_a_good_value_and_uses_it(sim):
     assert sim.get_parameter('command_timeout').value == 0.1
     command(sim, [1.1] * 10)
     sim._advance(11)
-    assert sim.sim.forces.all() and not sim.command_timed_out
+    assert sim.sim.forces.all() and not sim.schedule.command_timed_out
     sim._advance(1)
-    assert not sim.sim.forces.any() and sim.command_timed_out
+    assert not sim.sim.forces.any() and sim.schedule.command_timed_out
 
 
 def test_command_is_held_then_times_out(sim):
@@ -98,7 +98,7 @@ def test_command_is_held_then_times_out(sim):
     sim._advance(40)
     np.testing.assert_array_equal(sim.sim.forces, 1.1)
     sim._advance(20)
-    assert not sim.sim.forces.any() and sim.command_timed_out
+    assert not sim.sim.forces.any() and sim.schedule.command_timed_out
 
 
 def test_malformed_command_keeps_last_good_one(sim):

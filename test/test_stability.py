@@ -7,9 +7,11 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from multileg_ros.core import floquet, stability, sweep
+import warnings
+
+from multileg_ros.core import continuation, critical, floquet, sweep
+from multileg_ros.core.critical import critical_value, leading_floquet
 from multileg_ros.core.simulation import simulate
-from multileg_ros.core.stability import critical_value, leading_floquet
 from multileg_ros.core.study_parameters import parse_axis, study_point
 from ros_helpers import BIN
 
@@ -52,7 +54,7 @@ def test_observed_mode_of_the_constant_force_is_the_jacobians_eigenvector():
     jacobian, state = floquet.steady_walk_jacobian(body, gait.forces(0.0, 10))
     eigenvalue, vector = floquet.leading_mode(jacobian, state, body, np.real)
     theta = vector[2:12]
-    expected = stability.joint_mode(theta[:-1] - theta[1:], standing=False)
+    expected = critical.joint_mode(theta[:-1] - theta[1:], standing=False)
     assert result.mode.direction == expected.direction
     assert result.mode.wavelength_links == pytest.approx(expected.wavelength_links, rel=0.02)
     np.testing.assert_allclose(result.mode.amplitude, expected.amplitude, atol=0.02)
@@ -68,7 +70,7 @@ def test_the_paper_gaits_need_stiffer_bodies_in_the_order_of_their_oscillation()
 
 @pytest.fixture(scope='module')
 def constant_branch():
-    return stability.continuation('constant', parse_axis('k=0.8:1.3:11'))
+    return continuation.continuation('constant', parse_axis('k=0.8:1.3:11'))
 
 
 def test_continuation_agrees_with_plain_long_runs(constant_branch):
@@ -96,7 +98,7 @@ def test_boundary_points_are_roots_and_match_critical_values(tmp_path):
     spec = sweep.SweepSpec([parse_axis('period=4,8'), parse_axis('k=0.8:2:4')], 'direct',
                            exponent_only=True, floquet_steps=600)
     rows = sweep.run_sweep(spec, tmp_path, table='map.csv')
-    boundary = stability.trace_boundary('direct', 'period', 'spring_stiffness', rows,
+    boundary = critical.trace_boundary('direct', 'period', 'spring_stiffness', rows,
                                         steps=600)
     assert [x for x, _ in boundary] == [4.0, 8.0]
     for x, y in boundary:
@@ -206,13 +208,13 @@ def test_the_scan_grid_finds_every_window_as_wide_as_its_stated_resolution():
     for name, start, width_of in (('phase_lag', 0.0, lambda low, high: 0.02),
                                   ('spring_stiffness', 1.0,
                                    lambda low, high: 0.02 * (high - low))):
-        scan = stability.default_scan(name, start)
+        scan = critical.default_scan(name, start)
         low, high = scan.values[0], scan.values[-1]
         width = width_of(low, high)
         for left in rng.uniform(low, high - width, 300):
             window = (left, left + width)
             exponents = [-1.0 if window[0] < v < window[1] else 1.0 for v in scan.values]
-            brackets = stability.sign_changes(scan.values, exponents)
+            brackets = critical.sign_changes(scan.values, exponents)
             assert len(brackets) == 2, (name, window)
             assert brackets[0][0] <= window[0] <= brackets[0][1]
             assert brackets[1][0] <= window[1] <= brackets[1][1]
@@ -221,7 +223,7 @@ def test_the_scan_grid_finds_every_window_as_wide_as_its_stated_resolution():
 def test_critical_without_a_bracket_reports_both_ends_of_a_narrow_stable_window():
     """At k = 0.993 the retrograde wave is stable only for lags in a window a third as wide
     as the paper's (the old 25-value scan, 0.26 rad apart, found no crossing at all)."""
-    results, scan = stability.critical_values('retrograde', 'phase_lag',
+    results, scan = critical.critical_values('retrograde', 'phase_lag',
                                               fixed={'spring_stiffness': NARROW_K})
     assert '0.0199 rad apart' in scan.resolution
     assert len(results) == 2
@@ -246,3 +248,17 @@ def test_critical_command_without_a_bracket_prints_both_ends_of_the_paper_window
     assert '2 crossing(s)' in result.stdout and '0.0199 rad apart' in result.stdout
     for value, side in zip(PAPER_WINDOW, ('above', 'below')):
         assert f'phase_lag = {value:.8g}: the straight walk is stable {side} it' in result.stdout
+
+
+def test_the_old_module_path_still_works_and_says_where_things_went():
+    import importlib
+    import sys
+    sys.modules.pop('multileg_ros.core.stability', None)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter('always')
+        stability = importlib.import_module('multileg_ros.core.stability')
+    assert any(issubclass(w.category, DeprecationWarning) and 'core.critical' in str(w.message)
+               for w in caught)
+    assert stability.critical_value is critical.critical_value
+    assert stability.continuation is continuation.continuation
+    assert stability.leading_floquet is floquet.leading_floquet

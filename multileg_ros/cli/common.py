@@ -17,6 +17,7 @@ import time
 
 from multileg_ros.core import analysis, gaits
 from multileg_ros.core.model import ChainParameters
+from multileg_ros.core.study_parameters import parameter_help, parse_assignment, study_point
 
 PROGRAM = 'multileg'
 DEFAULT_PERTURBATION = 1e-9
@@ -110,7 +111,26 @@ def add_gait_arguments(parser):
     group.add_argument('--offset', type=finite_float, default=gaits.PAPER_OFFSET)
     group.add_argument('--period', type=positive_float, default=gaits.PAPER_PERIOD)
     group.add_argument('--phase-lag', type=finite_float, default=gaits.PAPER_PHASE_LAG,
-                       help='phase added per link [rad] (magnitude; the gait sets the sign)')
+                       help='phase added per link [rad], a magnitude: the gait name gives the '
+                            'sign (--set phase_lag= takes the signed lag)')
+
+
+def add_set_argument(parser, what):
+    """``--set NAME=VALUE``, repeatable, in the one vocabulary of the study parameters."""
+    parser.add_argument('--set', action='append', metavar='NAME=VALUE',
+                        help=f'{what}: {parameter_help()}; phase_lag is the signed lag '
+                             '(retrograde < 0 < direct)')
+
+
+def parse_settings(texts):
+    """``--set NAME=VALUE`` options as ``{name: value}`` (``ValueError`` naming a bad one)."""
+    settings = {}
+    for text in texts or ():
+        name, value = parse_assignment(text)
+        if name in settings:
+            raise ValueError(f'{name} is set twice')
+        settings[name] = value
+    return settings
 
 
 def add_run_arguments(parser):
@@ -139,9 +159,16 @@ def model_from_args(args):
         raise UsageError(str(error)) from None
 
 
-def gait_from_args(name, args):
+def body_and_gait(args, gait_name, settings=None):
+    """The body and gait a command's options give: the model and wave flags (``--phase-lag``
+    a magnitude that the gait name signs), then the ``--set`` values, or ``settings``, in the
+    study vocabulary (:func:`multileg_ros.core.study_parameters.study_point`)."""
     try:
-        return gaits.make_gait(name, args.amplitude, args.offset, args.period, args.phase_lag)
+        if settings is None:
+            settings = parse_settings(getattr(args, 'set', None))
+        values = {'amplitude': args.amplitude, 'offset': args.offset, 'period': args.period,
+                  'phase_lag': gaits.signed_lag(gait_name, args.phase_lag), **settings}
+        return study_point(gait_name, values, model_from_args(args))
     except ValueError as error:
         raise UsageError(str(error)) from None
 

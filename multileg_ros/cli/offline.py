@@ -5,7 +5,7 @@ import sys
 import numpy as np
 
 from multileg_ros.cli.common import (add_gait_arguments, add_model_arguments,
-                                     add_run_arguments, gait_from_args, model_from_args,
+                                     add_run_arguments, add_set_argument, body_and_gait,
                                      prepare_out_dir, print_metrics_table, report_claims,
                                      timed, UsageError, write_json)
 from multileg_ros.core import analysis, gaits
@@ -24,8 +24,9 @@ def _simulate(params, gait, args):
 
 
 def cmd_reproduce(args):
-    params = model_from_args(args)
-    gait_list = [gait_from_args(name, args) for name in gaits.GAIT_NAMES]
+    points = [body_and_gait(args, name) for name in gaits.GAIT_NAMES]
+    params = points[0][0]
+    gait_list = [gait for _, gait in points]
     out_dir = prepare_out_dir(args.out)
     if args.method == 'RK45':
         # The three bodies together, each with its own adaptive step.
@@ -48,8 +49,7 @@ def cmd_reproduce(args):
 
 
 def cmd_simulate(args):
-    params = model_from_args(args)
-    gait = gait_from_args(args.gait, args)
+    params, gait = body_and_gait(args, args.gait)
     out_dir = prepare_out_dir(args.out)
     result = _simulate(params, gait, args)
     metrics = {args.gait: analysis.result_metrics(result, args.threshold)}
@@ -84,6 +84,7 @@ def register(commands):
         add_run_arguments(command)
         add_gait_arguments(command)
         add_model_arguments(command)
+        add_set_argument(command, 'set a model or gait parameter, after the options above')
         command.set_defaults(handler=handler)
 
     add_offline_command('reproduce', "the paper's three gaits, Fig. 2 and 3", cmd_reproduce)

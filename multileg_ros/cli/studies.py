@@ -3,22 +3,24 @@
 import sys
 import time
 
-from multileg_ros.cli.common import (add_gait_arguments, add_model_arguments, finite_float,
-                                     gait_from_args, model_from_args, non_negative_float,
-                                     positive_float, prepare_out_dir, SEED, UsageError,
-                                     whole_number, write_json)
+from multileg_ros.cli.common import (add_gait_arguments, add_model_arguments, add_set_argument,
+                                     body_and_gait, finite_float, non_negative_float,
+                                     parse_settings, positive_float, prepare_out_dir, SEED,
+                                     UsageError, whole_number, write_json)
 from multileg_ros.core import gaits
+from multileg_ros.core.study_parameters import FLOQUET_STEPS_PER_PERIOD, parameter_help
 
-STUDY_HELP = ('phase_lag (lag), period, amplitude, offset, spring_stiffness (k), '
-              'damper_coefficient (d), drag_along (c_x), drag_across (c_y), n_links (N)')
+STUDY_HELP = parameter_help()
 
 
 def cmd_floquet(args):
     from multileg_ros.core.floquet import floquet_analysis
-    params = model_from_args(args)
-    gait = gait_from_args(args.gait, args)
+    settings = _study_inputs(lambda: parse_settings(args.set))
     if args.lag is not None:
-        gait = gait.with_values(phase_lag=args.lag, name=f'lag {args.lag:+.4f}')
+        if 'phase_lag' in settings:
+            raise UsageError('phase_lag is set twice (--lag is --set phase_lag=)')
+        settings['phase_lag'] = args.lag
+    params, gait = body_and_gait(args, args.gait, settings)
     try:
         result = floquet_analysis(params, gait, args.steps_per_period)
     except (RuntimeError, ValueError) as error:
@@ -38,7 +40,7 @@ def cmd_floquet(args):
 
 
 def cmd_sweep(args):
-    from multileg_ros.core import sweep
+    from multileg_ros.core import plotting, sweep
     try:
         axes = [sweep.parse_axis(text) for text in args.axis]
         spec = sweep.SweepSpec(axes, args.gait, args.t_end, args.step, args.output_interval,
@@ -57,22 +59,10 @@ def cmd_sweep(args):
         raise UsageError(str(error)) from None
     print(f'sweep of {len(rows)} points done in {time.monotonic() - started:.1f} s',
           file=sys.stderr)
-    for path in sweep.plot_sweep(rows, [n for n, _ in axes], out_dir, args.format):
+    for path in plotting.plot_sweep(rows, [n for n, _ in axes], out_dir, args.format):
         print(f'wrote {path}', file=sys.stderr)
     print(f'wrote {out_dir / "sweep.csv"}', file=sys.stderr)
     return 0
-
-
-def parse_settings(texts):
-    """``--set NAME=VALUE`` options as ``{name: value}``."""
-    from multileg_ros.core.study_parameters import parse_assignment
-    fixed = {}
-    for text in texts or ():
-        name, value = parse_assignment(text)
-        if name in fixed:
-            raise ValueError(f'{name} is set twice')
-        fixed[name] = value
-    return fixed
 
 
 def _study_inputs(parse):
@@ -95,7 +85,7 @@ def _bracket(text):
 
 
 def cmd_critical(args):
-    from multileg_ros.core.stability import critical_values, critical_value, nearest_to_paper
+    from multileg_ros.core.critical import critical_values, critical_value, nearest_to_paper
     started = time.monotonic()
     fixed = _study_inputs(lambda: parse_settings(args.set))
     if args.bracket is not None:
@@ -136,7 +126,7 @@ def _print_critical(result):
 
 def cmd_stability_map(args):
     from multileg_ros.core import plotting, sweep
-    from multileg_ros.core.stability import require_continuous, trace_boundary
+    from multileg_ros.core.critical import require_continuous, trace_boundary
     from multileg_ros.core.study_parameters import default_value, parse_axis
 
     def parse():
@@ -155,7 +145,7 @@ def cmd_stability_map(args):
     except ValueError as error:
         raise UsageError(str(error)) from None
     boundary = trace_boundary(args.gait, x_name, y_name, rows, spec.fixed, args.steps)
-    write_csv(out_dir / 'boundary.csv', [x_name, y_name], boundary)
+    sweep.write_csv(out_dir / 'boundary.csv', [x_name, y_name], boundary)
     paper = tuple(spec.fixed.get(n, default_value(args.gait, n)) for n in (x_name, y_name))
     plotting.plot_stability_map(rows, boundary, x_name, y_name, paper, out_dir / 'map.png',
                                 f'{args.gait} gait')
@@ -167,8 +157,9 @@ def cmd_stability_map(args):
 
 
 def cmd_continuation(args):
-    from multileg_ros.core import plotting
-    from multileg_ros.core.stability import continuation, require_continuous
+    from multileg_ros.core import plotting, sweep
+    from multileg_ros.core.continuation import continuation
+    from multileg_ros.core.critical import require_continuous
     from multileg_ros.core.study_parameters import parse_axis
 
     def parse():
@@ -181,7 +172,7 @@ def cmd_continuation(args):
     branch = _study_inputs(lambda: continuation(args.gait, axis, fixed, args.t_settle,
                                                 args.t_measure, perturbation=args.perturbation,
                                                 seed=args.seed))
-    write_csv(out_dir / 'branch.csv',
+    sweep.write_csv(out_dir / 'branch.csv',
               [branch.parameter, 'leading_exponent', 'amplitude_up', 'speed_up',
                'amplitude_down', 'speed_down'],
               zip(branch.values, branch.exponents, branch.amplitude_up, branch.speed_up,
@@ -200,15 +191,6 @@ def cmd_continuation(args):
     for name in ('branch.csv', 'branch.png'):
         print(f'wrote {out_dir / name}', file=sys.stderr)
     return 0
-
-
-def write_csv(path, header, rows):
-    """A CSV file: the header, then one line per row."""
-    import csv
-    with open(path, 'w', newline='') as stream:
-        writer = csv.writer(stream)
-        writer.writerow(header)
-        writer.writerows(rows)
 
 
 def _engine(args):
@@ -233,13 +215,8 @@ def study_command(commands, name, help_text):
     """A sub-command of the stability studies: a gait to study, other parameters set."""
     parser = commands.add_parser(name, help=help_text)
     parser.add_argument('--gait', choices=gaits.GAIT_NAMES, required=True)
-    add_set_argument(parser)
+    add_set_argument(parser, "fix another study parameter (default: the paper's value)")
     return parser
-
-
-def add_set_argument(parser):
-    parser.add_argument('--set', action='append', metavar='NAME=VALUE',
-                        help='fix another study parameter (default: the paper\'s value)')
 
 
 def add_engine_arguments(parser):
@@ -258,18 +235,21 @@ def register(commands):
     floquet = commands.add_parser('floquet', help='stability of the straight walk')
     floquet.add_argument('--gait', choices=gaits.GAIT_NAMES, required=True)
     floquet.add_argument('--lag', type=finite_float, default=None,
-                         help="signed phase lag per link [rad], overriding the gait's sign")
-    floquet.add_argument('--steps-per-period', type=whole_number(4), default=600)
+                         help='signed phase lag per link [rad]: --set phase_lag= spelt '
+                              'shorter')
+    floquet.add_argument('--steps-per-period', type=whole_number(4),
+                         default=FLOQUET_STEPS_PER_PERIOD)
     floquet.add_argument('--json', help='write the result to this file')
     add_gait_arguments(floquet)
     add_model_arguments(floquet)
+    add_set_argument(floquet, 'set a model or gait parameter, after the options above')
     floquet.set_defaults(handler=cmd_floquet)
 
     sweep = commands.add_parser('sweep', help='parameter study over a grid')
     sweep.add_argument('--axis', action='append', required=True,
                        help='NAME=START:STOP:COUNT or NAME=V1,V2,... with NAME one of '
                             + STUDY_HELP + '; give it once or twice')
-    add_set_argument(sweep)
+    add_set_argument(sweep, "fix another study parameter (default: the paper's value)")
     sweep.add_argument('--out', required=True, help='output directory (resumable)')
     sweep.add_argument('--gait', choices=gaits.GAIT_NAMES, default='direct',
                        help='base gait (a phase_lag axis sets the lag and its sign)')
@@ -293,7 +273,7 @@ def register(commands):
                                "other parameters from 1/16 to 16 times the paper's value, "
                                'neighbours at most 2 %% apart (finds every window wider than '
                                '2 %% of its upper end)')
-    critical.add_argument('--steps', type=whole_number(4), default=600,
+    critical.add_argument('--steps', type=whole_number(4), default=FLOQUET_STEPS_PER_PERIOD,
                           help='RK4 steps per forcing period')
     critical.add_argument('--json', help='write the result to this file')
     critical.set_defaults(handler=cmd_critical)

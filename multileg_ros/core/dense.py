@@ -4,8 +4,9 @@
 = J_qx^T C_theta f + J_qy^T S_theta f``.
 
 This is O(N^3) per evaluation and serves as the reference formulation (and for linear
-analysis, where the matrices themselves are wanted).  :func:`multileg_ros.core.model.accelerations`
-is the fast path.
+analysis, where the matrices themselves are wanted).  The compiled O(N) kernel
+(:mod:`multileg_ros.core.kernel`) is the fast path; :func:`multileg_ros.core.model.accelerations`
+is its vectorised numpy counterpart for batches of states.
 """
 
 import numpy as np

@@ -19,13 +19,14 @@ import numpy as np
 
 from multileg_ros.core import integrators
 from multileg_ros.core.gaits import wave_array
+from multileg_ros.core.study_parameters import FLOQUET_STEPS_PER_PERIOD, study_point
 
 __all__ = ['FloquetResult', 'periodic_straight_walk', 'floquet_analysis', 'monodromy',
            'monodromies', 'flow_batch', 'symmetry_generators', 'symmetry_bases',
-           'split_symmetries', 'leading_mode', 'leading_modes',
-           'steady_walk_jacobian']
+           'split_symmetries', 'leading_mode', 'leading_modes', 'leading_floquet',
+           'steady_walk_jacobian', 'DEFAULT_STEPS_PER_PERIOD']
 
-DEFAULT_STEPS_PER_PERIOD = 600
+DEFAULT_STEPS_PER_PERIOD = FLOQUET_STEPS_PER_PERIOD
 DIFFERENCE_STEP = 1e-6
 
 
@@ -143,13 +144,13 @@ def flow_batch(params, gait_list, states, steps, non_finite='raise'):
     physical = (np.stack([p.physical for p in params]) if isinstance(params, (list, tuple))
                 else np.tile(params.physical, (len(states), 1)))
     out = np.empty((2,) + states.shape)
-    failed = np.empty(len(states), dtype=np.int64)
-    integrators.rk4_batch(states, waves, waves[:, 2] / steps, steps, 0, physical, out, failed)
+    outcome = integrators.BatchOutcome.empty(len(states))
+    integrators.rk4_batch(states, waves, physical, 0.0, waves[:, 2] / steps, steps, out,
+                          *outcome.arrays())
     if non_finite == 'nan':
-        out[1][failed >= 0] = np.nan
-    elif np.any(failed >= 0):
-        raise RuntimeError(f'the flow of body {np.flatnonzero(failed >= 0)[0]} became '
-                           'non-finite within one period')
+        out[1][outcome.failed] = np.nan
+    else:
+        outcome.raise_for_failure(states.shape[1] // 2 - 2, 'the flow over one period')
     return out[1]
 
 
@@ -319,3 +320,33 @@ def steady_walk_jacobian(params, forces, epsilon=DIFFERENCE_STEP):
     batch = np.concatenate((state + perturbations, state - perturbations))
     derivative = model.state_derivative(batch, forces, params)
     return (derivative[:size] - derivative[size:]).T / (2.0 * epsilon), state
+
+
+def leading_floquet(points, gait_name, steps=DEFAULT_STEPS_PER_PERIOD, non_finite='raise'):
+    """Leading Floquet exponent, multiplier and mode at many study points, batched.
+
+    Parameters
+    ----------
+    points : list of dict
+        Study points (:func:`multileg_ros.core.study_parameters.study_point`).
+    gait_name : str
+    steps : int
+        RK4 steps per forcing period.
+    non_finite : {'raise', 'nan'}
+        What a point whose flow turns non-finite gives (see :func:`leading_modes`).
+
+    Returns
+    -------
+    list of (exponent, multiplier, eigenvector)
+    """
+    built = [study_point(gait_name, values) for values in points]
+    results = [None] * len(points)
+    by_size = {}
+    for index, (body, _) in enumerate(built):
+        by_size.setdefault(body.n_links, []).append(index)
+    for indices in by_size.values():
+        modes = leading_modes([built[i][0] for i in indices],
+                              [built[i][1] for i in indices], steps, non_finite)
+        for i, mode in zip(indices, modes):
+            results[i] = mode
+    return results

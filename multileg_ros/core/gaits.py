@@ -12,7 +12,7 @@ import numpy as np
 
 from multileg_ros.core.model import finite_float
 
-__all__ = ['GAIT_NAMES', 'MAX_FORCE', 'WaveGait', 'make_gait', 'wave_array']
+__all__ = ['GAIT_NAMES', 'MAX_FORCE', 'WaveGait', 'make_gait', 'signed_lag', 'wave_array']
 
 GAIT_NAMES = ('constant', 'direct', 'retrograde')
 
@@ -115,8 +115,25 @@ def make_gait(name, amplitude=PAPER_AMPLITUDE, offset=PAPER_OFFSET, period=PAPER
     """
     if name == 'constant':
         return WaveGait(0.0, offset, period, 0.0, name)
+    return WaveGait(amplitude, offset, period, signed_lag(name, phase_lag), name)
+
+
+def signed_lag(name, phase_lag):
+    """The signed lag between neighbouring links [rad] of the gait called ``name`` given
+    with ``phase_lag``: a magnitude that the name signs, ``+|phase_lag|`` for ``direct`` and
+    ``-|phase_lag|`` for ``retrograde`` (none for ``constant``).  Inside the package a
+    phase lag is always signed; this is the one place where a named gait's lag becomes one.
+
+    Raises
+    ------
+    ValueError
+        For an unknown name or a lag that is not a finite number.
+    """
+    phase_lag = finite_float('phase_lag', phase_lag)
+    if name == 'constant':
+        return 0.0
     if name == 'direct':
-        return WaveGait(amplitude, offset, period, abs(phase_lag), name)
+        return abs(phase_lag)
     if name == 'retrograde':
-        return WaveGait(amplitude, offset, period, -abs(phase_lag), name)
+        return -abs(phase_lag)
     raise ValueError(f'unknown gait {name!r}; choose one of {", ".join(GAIT_NAMES)}')

@@ -4,6 +4,10 @@ Whole time spans run inside compiled code.  A batch integrates its bodies in par
 the cores (``prange``); each body runs exactly the code of a single run, so its result does
 not depend on the batch or the thread count, bit for bit.
 
+Both batch integrators take the same arguments where they mean the same: the initial states,
+each body's wave and physical parameters, the hold, then their own step settings, then the
+sampled states and the outcome of each body (:class:`BatchOutcome`: status, right-hand-side
+evaluations, and where a state turned non-finite, the time and the first coordinate).
 Forcing is a travelling wave per body, ``wave = [a, b, T, lag]`` (see
 :func:`multileg_ros.core.kernel.wave_forces_into`), either followed continuously (RK4: at the
 stage times) or sampled every ``hold`` time units and held (zero-order hold, as a simulator
@@ -15,6 +19,7 @@ growth right after a rejection), Hairer's first step, and Shampine's quartic den
 the sample times.  The tests hold it to ``solve_ivp`` within 1e-10.
 """
 
+from dataclasses import dataclass
 import math
 
 import numba
@@ -22,14 +27,69 @@ import numpy as np
 
 from multileg_ros.core.kernel import (first_non_finite, new_workspace, state_derivative,
                                       wave_forces_into)
+from multileg_ros.core.model import coordinate_name
 
-__all__ = ['rk4_step', 'rk4_advance', 'rk4_batch', 'dopri_batch', 'DOPRI_STATUS']
+__all__ = ['rk4_step', 'rk4_advance', 'rk4_batch', 'dopri_batch', 'BatchOutcome', 'STATUS',
+           'DOPRI_STATUS']
 
 jit = numba.njit(cache=True, nogil=True, error_model='numpy')
 parallel_jit = numba.njit(cache=True, nogil=True, parallel=True, error_model='numpy')
 
-#: Exit status of :func:`dopri_batch` per body.
-DOPRI_STATUS = {0: 'finished', 1: 'step size too small', 2: 'the state became non-finite'}
+#: Exit status of a body of :func:`rk4_batch` or :func:`dopri_batch`.
+STATUS = {0: 'finished', 1: 'step size too small', 2: 'the state became non-finite'}
+FINISHED, STEP_TOO_SMALL, NON_FINITE = 0, 1, 2
+DOPRI_STATUS = STATUS
+
+
+@dataclass
+class BatchOutcome:
+    """How each body of a batch integration ended, as the compiled integrators write it.
+
+    Attributes
+    ----------
+    status : ndarray of int64, shape (B,)
+        :data:`STATUS` per body.
+    evaluations : ndarray of int64, shape (B,)
+        Right-hand-side evaluations per body (``solve_ivp``'s ``nfev``).
+    failed_time : ndarray, shape (B,)
+        Where a body failed: the time of its first non-finite sample (RK4) or of the step
+        that failed (Dormand-Prince); NaN for a body that finished.
+    bad_coordinate : ndarray of int64, shape (B,)
+        The first non-finite entry of the failed state, or -1.
+    """
+
+    status: np.ndarray
+    evaluations: np.ndarray
+    failed_time: np.ndarray
+    bad_coordinate: np.ndarray
+
+    @classmethod
+    def empty(cls, n_bodies):
+        return cls(np.zeros(n_bodies, dtype=np.int64), np.zeros(n_bodies, dtype=np.int64),
+                   np.full(n_bodies, np.nan), np.full(n_bodies, -1, dtype=np.int64))
+
+    def arrays(self):
+        """The output arrays, in the order the compiled integrators take them."""
+        return self.status, self.evaluations, self.failed_time, self.bad_coordinate
+
+    @property
+    def failed(self):
+        """The bodies that did not finish."""
+        return np.flatnonzero(self.status != FINISHED)
+
+    def describe(self, body, n_links):
+        """What happened to ``body``, in words: status, time and the coordinate."""
+        text = STATUS[int(self.status[body])]
+        if self.status[body] != FINISHED:
+            text += f' at t = {self.failed_time[body]:.6g}'
+        if self.bad_coordinate[body] >= 0:
+            text += f' (first {coordinate_name(int(self.bad_coordinate[body]), n_links)})'
+        return text
+
+    def raise_for_failure(self, n_links, what='integration'):
+        """``RuntimeError`` naming the first body that did not finish, and what happened."""
+        for body in self.failed[:1]:
+            raise RuntimeError(f'{what} of body {body} failed: {self.describe(body, n_links)}')
 
 
 @jit
@@ -74,8 +134,10 @@ def rk4_advance(state, forces, step, n_steps, physical, work, stages, spare):
 
 
 @jit
-def _rk4_body(state0, wave, step, steps_per_sample, hold_steps, physical, out):
-    """One body of :func:`rk4_batch`; returns the first sample index that failed, or -1."""
+def _rk4_body(state0, wave, physical, hold, step, steps_per_sample, out):
+    """One body of :func:`rk4_batch`; returns ``(status, evaluations, failed time, first
+    non-finite coordinate)``."""
+    hold_steps = int(math.floor(hold / step + 0.5)) if hold > 0.0 else 0
     n_links = state0.shape[0] // 2 - 2
     work = new_workspace(n_links)
     stages = np.empty((5, state0.shape[0]))
@@ -100,14 +162,16 @@ def _rk4_body(state0, wave, step, steps_per_sample, hold_steps, physical, out):
                          stages, spare)
             state, spare = spare, state
             step_index += 1
-        if first_non_finite(state) >= 0:
-            return sample
+        coordinate = first_non_finite(state)
+        if coordinate >= 0:
+            return NON_FINITE, 4 * step_index, step_index * step, coordinate
         out[sample] = state
-    return -1
+    return FINISHED, 4 * step_index, np.nan, -1
 
 
 @parallel_jit
-def rk4_batch(states0, waves, steps, steps_per_sample, hold_steps, physical, out, failed):
+def rk4_batch(states0, waves, physical, hold, steps, steps_per_sample, out, status,
+              evaluations, failed_time, bad_coordinate):
     """Integrate B bodies (of the same N) with fixed RK4 steps, in parallel over the cores.
 
     Parameters
@@ -115,23 +179,24 @@ def rk4_batch(states0, waves, steps, steps_per_sample, hold_steps, physical, out
     states0 : ndarray, shape (B, 2 (N+2))
     waves : ndarray, shape (B, 4)
         Each body's wave ``[a, b, T, lag]``.
+    physical : ndarray, shape (B, 7)
+        Each body's physical parameters (:func:`multileg_ros.core.kernel.physical_array`).
+    hold : float
+        0: forces follow the wave at the stage times; > 0: the wave is sampled every ``hold``
+        time units and held (a whole number of each body's steps).
     steps : ndarray, shape (B,)
         Each body's step.
     steps_per_sample : int
         Steps between two stored samples.
-    hold_steps : int
-        0: forces follow the wave at the stage times; k > 0: the wave is sampled every k
-        steps and held.
-    physical : ndarray, shape (B, 7)
-        Each body's physical parameters (:func:`multileg_ros.core.kernel.physical_array`).
     out : ndarray, shape (T, B, 2 (N+2))
         Sample s is the state after ``s * steps_per_sample`` steps.
-    failed : ndarray of int64, shape (B,)
-        Set to the first sample at which the body's state was non-finite, or -1.
+    status, evaluations, failed_time, bad_coordinate : ndarray, shape (B,)
+        :meth:`BatchOutcome.arrays`, written per body.
     """
     for body in numba.prange(states0.shape[0]):
-        failed[body] = _rk4_body(states0[body], waves[body], steps[body], steps_per_sample,
-                                 hold_steps, physical[body], out[:, body])
+        status[body], evaluations[body], failed_time[body], bad_coordinate[body] = _rk4_body(
+            states0[body], waves[body], physical[body], hold, steps[body], steps_per_sample,
+            out[:, body])
 
 
 # Dormand-Prince 5(4): the tableau of scipy.integrate.RK45.
@@ -210,8 +275,9 @@ def _initial_step(y0, f0, t_end, rtol, atol, wave, hold, physical, work, forces,
 
 
 @jit
-def _dopri_body(y0, wave, hold, sample_times, rtol, atol, physical, out):
-    """One body of :func:`dopri_batch`; returns ``(status, right-hand-side evaluations)``."""
+def _dopri_body(y0, wave, physical, hold, sample_times, rtol, atol, out):
+    """One body of :func:`dopri_batch`; returns ``(status, right-hand-side evaluations,
+    failed time, first non-finite coordinate)``."""
     size = y0.shape[0]
     n_links = size // 2 - 2
     work = new_workspace(n_links)
@@ -234,7 +300,7 @@ def _dopri_body(y0, wave, hold, sample_times, rtol, atol, physical, out):
         rejected = False
         while True:
             if h_abs < min_step:
-                return 1, evaluations
+                return STEP_TOO_SMALL, evaluations, t, -1
             t_new = t + h_abs
             if t_new > t_end:
                 t_new = t_end
@@ -273,11 +339,12 @@ def _dopri_body(y0, wave, hold, sample_times, rtol, atol, physical, out):
                 h_abs *= factor
                 break
             if not math.isfinite(error_norm):
-                return 2, evaluations
+                return NON_FINITE, evaluations, t, first_non_finite(scratch[1])
             h_abs *= max(MIN_FACTOR, SAFETY * error_norm ** ERROR_EXPONENT)
             rejected = True
-        if first_non_finite(y_new) >= 0:
-            return 2, evaluations
+        coordinate = first_non_finite(y_new)
+        if coordinate >= 0:
+            return NON_FINITE, evaluations, t_new, coordinate
         # Dense output on (t, t_new]: y(t + x h) = y + h sum_j Q_j x^(j+1), Q = K^T P.
         while next_sample < sample_times.shape[0] and sample_times[next_sample] <= t_new:
             x = (sample_times[next_sample] - t) / h
@@ -295,31 +362,26 @@ def _dopri_body(y0, wave, hold, sample_times, rtol, atol, physical, out):
         t = t_new
         y[:] = y_new
         f[:] = stages[6]
-    return 0, evaluations
+    return FINISHED, evaluations, np.nan, -1
 
 
 @parallel_jit
-def dopri_batch(states0, waves, hold, sample_times, rtol, atol, physical, out, status,
-                evaluations):
+def dopri_batch(states0, waves, physical, hold, sample_times, rtol, atol, out, status,
+                evaluations, failed_time, bad_coordinate):
     """Integrate B bodies by Dormand-Prince 5(4), each with its own adaptive step.
 
     Parameters
     ----------
-    states0 : ndarray, shape (B, 2 (N+2))
-    waves : ndarray, shape (B, 4)
-    hold : float
-        0: forces follow the wave; > 0: sampled every ``hold`` and held.
+    states0, waves, physical, hold
+        As for :func:`rk4_batch` (the hold any time span).
     sample_times : ndarray, shape (T,)
         Increasing times from 0; the last is the end time.
     rtol, atol : float
-    physical : ndarray, shape (7,)
     out : ndarray, shape (T, B, 2 (N+2))
-    status : ndarray of int64, shape (B,)
-        :data:`DOPRI_STATUS` per body.
-    evaluations : ndarray of int64, shape (B,)
-        Right-hand-side evaluations per body (``solve_ivp``'s ``nfev``).
+    status, evaluations, failed_time, bad_coordinate : ndarray, shape (B,)
+        :meth:`BatchOutcome.arrays`, written per body.
     """
     for body in numba.prange(states0.shape[0]):
-        status[body], evaluations[body] = _dopri_body(
-            states0[body], waves[body], hold, sample_times, rtol, atol, physical,
+        status[body], evaluations[body], failed_time[body], bad_coordinate[body] = _dopri_body(
+            states0[body], waves[body], physical[body], hold, sample_times, rtol, atol,
             out[:, body])

@@ -14,8 +14,10 @@ One evaluation is a fixed sequence of stages over the workspace:
    system, by a forward elimination sweep and a back substitution sweep;
 4. :func:`link_accelerations`: the generalised accelerations from Newton-Euler.
 
-:func:`multileg_ros.core.model.accelerations` is the numpy form of the same algorithm, kept
-as the readable reference; :mod:`multileg_ros.core.dense` is the paper's matrix form.
+:func:`multileg_ros.core.model.accelerations` is the vectorised numpy form of the same
+Newton-Euler balance (complex numbers for plane vectors, one banded LAPACK solve over a whole
+batch of states): for analysis over many states at once, not the stepping path.
+:mod:`multileg_ros.core.dense` is the paper's matrix form.
 """
 
 import math

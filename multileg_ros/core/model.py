@@ -21,7 +21,7 @@ import numpy as np
 __all__ = [
     'ChainParameters', 'joint_angles', 'joint_velocities', 'com_positions', 'com_velocities',
     'head_speed', 'accelerations', 'state_derivative', 'joint_torques', 'kinetic_energy',
-    'spring_energy', 'power_balance', 'link_endpoints',
+    'spring_energy', 'power_balance', 'link_endpoints', 'link_yaws', 'coordinate_name',
 ]
 
 
@@ -121,10 +121,27 @@ class ChainParameters:
         return physical_array(self)
 
 
+def coordinate_name(index, n_links):
+    """The name of entry ``index`` of a state ``[q, q_dot]``, ``q = [x_h, y_h, theta_1 ...]``."""
+    n_coordinates = n_links + 2
+    names = ['x_h', 'y_h'] + [f'theta_{i}' for i in range(1, n_links + 1)]
+    name = names[index % n_coordinates]
+    return name if index < n_coordinates else f'd{name}/dt'
+
+
 def joint_angles(q):
     """Joint angles ``phi_i = theta_i - theta_{i+1}`` [rad], shape ``(..., N-1)``."""
     theta = np.asarray(q)[..., 2:]
     return theta[..., :-1] - theta[..., 1:]
+
+
+def link_yaws(head_yaw, joint_angles):
+    """The yaws ``theta_1 ... theta_N`` [rad] from the head link's yaw and the joint angles:
+    the inverse of :func:`joint_angles`, shape ``(..., N)``.  Applied to the head yaw rate
+    and the joint velocities, it gives the yaw rates."""
+    head_yaw = np.asarray(head_yaw, dtype=float)[..., None]
+    joint_angles = np.asarray(joint_angles, dtype=float)
+    return np.concatenate((head_yaw, head_yaw - np.cumsum(joint_angles, axis=-1)), axis=-1)
 
 
 def joint_velocities(qd):

@@ -11,7 +11,7 @@ import numpy as np
 from multileg_ros.core.analysis import reported_joints
 
 __all__ = ['RunSeries', 'save_figures', 'plot_joint_angles', 'plot_stability_map',
-           'plot_branch', 'PANEL_LETTERS']
+           'plot_branch', 'plot_sweep', 'PANEL_LETTERS']
 
 PANEL_LETTERS = 'ABCDEFGHIJKLMNOPQRSTUVWXYZ'
 
@@ -144,3 +144,42 @@ def plot_branch(branch, path, title=''):
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def plot_sweep(rows, axis_names, out_dir, image_format='png'):
+    """A line plot per metric for one axis, heat maps for two; returns the files written."""
+    from pathlib import Path
+    plt = _pyplot()
+    out_dir = Path(out_dir)
+    metrics = ('leading_exponent', 'late_amplitude', 'late_head_speed', 'cost_of_transport')
+    if len(axis_names) == 1:
+        name = axis_names[0]
+        x = [row[name] for row in rows]
+        fig, axes = plt.subplots(len(metrics), 1, figsize=(7, 2.2 * len(metrics)), sharex=True)
+        for ax, metric in zip(axes, metrics):
+            ax.plot(x, [np.nan if row[metric] is None else row[metric] for row in rows], 'o-',
+                    ms=3)
+            ax.set_ylabel(metric.replace('_', ' '))
+            ax.grid(alpha=0.3)
+        axes[0].axhline(0.0, color='k', lw=0.6)
+        axes[-1].set_xlabel(name)
+    elif len(axis_names) == 2:
+        first, second = axis_names
+        xs = sorted({row[first] for row in rows})
+        ys = sorted({row[second] for row in rows})
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+        for ax, metric in zip(axes, ('leading_exponent', 'cost_of_transport')):
+            grid = np.full((len(ys), len(xs)), np.nan)
+            for row in rows:
+                grid[ys.index(row[second]), xs.index(row[first])] = row[metric]
+            image = ax.pcolormesh(xs, ys, grid, shading='nearest')
+            fig.colorbar(image, ax=ax, label=metric.replace('_', ' '))
+            ax.set_xlabel(first)
+            ax.set_ylabel(second)
+    else:
+        return []
+    fig.tight_layout()
+    path = out_dir / f'sweep.{image_format}'
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return [path]

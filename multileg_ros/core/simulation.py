@@ -76,7 +76,8 @@ class SimulationResult:
     params : multileg_ros.core.model.ChainParameters
     gait_name : str
     settings : dict
-        Integrator and initial-state settings of the run.
+        Integrator and initial-state settings of the run, and the right-hand-side evaluations
+        it took (``evaluations``).
     """
 
     time: np.ndarray
@@ -135,7 +136,7 @@ def _whole_multiple(value, step, name):
 
 
 def integrate_waves(params, gait_list, states0, time, method='RK45', rtol=1e-3, atol=1e-6,
-                    step=0.01, hold_interval=None):
+                    step=0.01, hold_interval=None, with_outcome=False):
     """Integrate B bodies of one build under B gaits, sampled at ``time``.
 
     Parameters
@@ -153,16 +154,21 @@ def integrate_waves(params, gait_list, states0, time, method='RK45', rtol=1e-3, 
         Sample the forces every ``hold_interval`` and hold them (for ``rk4`` a multiple of
         ``step``); ``None``: forces follow the wave continuously.
 
+    with_outcome : bool
+        Also return the :class:`~multileg_ros.core.integrators.BatchOutcome` (evaluations).
+
     Returns
     -------
     ndarray, shape (T, B, 2 (N+2))
+        With ``with_outcome``, ``(states, outcome)``.
 
     Raises
     ------
     ValueError
         For bad settings.
     RuntimeError
-        When a body's state becomes non-finite or its step size too small; names the body.
+        When a body's state becomes non-finite or its step size too small; names the body,
+        the time and the first non-finite coordinate.
     """
     states0 = np.ascontiguousarray(states0, dtype=float)
     n_bodies = len(gait_list)
@@ -172,34 +178,27 @@ def integrate_waves(params, gait_list, states0, time, method='RK45', rtol=1e-3, 
                          f'got {states0.shape}')
     if hold_interval is not None:
         require_positive(hold_interval=hold_interval)
+    hold = hold_interval or 0.0
     waves = wave_array(gait_list)
+    physical = np.tile(params.physical, (n_bodies, 1))
     out = np.empty((len(time), n_bodies, size))
+    outcome = integrators.BatchOutcome.empty(n_bodies)
     if method == 'RK45':
         require_positive(rtol=rtol, atol=atol)
-        status = np.empty(n_bodies, dtype=np.int64)
-        evaluations = np.empty(n_bodies, dtype=np.int64)
-        integrators.dopri_batch(states0, waves, hold_interval or 0.0,
-                                np.asarray(time, dtype=float), rtol, atol, params.physical,
-                                out, status, evaluations)
-        for body in np.flatnonzero(status):
-            raise RuntimeError(f'integration of body {body} failed: '
-                               f'{integrators.DOPRI_STATUS[status[body]]}')
+        integrators.dopri_batch(states0, waves, physical, hold, np.asarray(time, dtype=float),
+                                rtol, atol, out, *outcome.arrays())
     elif method == 'rk4':
         require_positive(step=step)
         interval = time[1] - time[0] if len(time) > 1 else step
         steps_per_sample = _whole_multiple(interval, step, 'output_interval')
-        hold_steps = (0 if hold_interval is None
-                      else _whole_multiple(hold_interval, step, 'hold_interval'))
-        failed = np.empty(n_bodies, dtype=np.int64)
-        integrators.rk4_batch(states0, waves, np.full(n_bodies, float(step)),
-                              steps_per_sample, hold_steps, np.tile(params.physical,
-                                                                    (n_bodies, 1)), out, failed)
-        for body in np.flatnonzero(failed >= 0):
-            raise RuntimeError(f'the state of body {body} became non-finite before '
-                               f't = {time[failed[body]]:.6g}')
+        if hold_interval is not None:
+            _whole_multiple(hold_interval, step, 'hold_interval')
+        integrators.rk4_batch(states0, waves, physical, hold, np.full(n_bodies, float(step)),
+                              steps_per_sample, out, *outcome.arrays())
     else:
         raise ValueError(f"unknown method {method!r}; choose 'RK45' or 'rk4'")
-    return out
+    outcome.raise_for_failure(params.n_links)
+    return (out, outcome) if with_outcome else out
 
 
 def _held_forces(gait, time, n_links, hold_interval):
@@ -239,10 +238,12 @@ def simulate(params, gait, t_end, method='RK45', rtol=1e-3, atol=1e-6, step=0.01
         raise ValueError(f'state0 must have {2 * params.n_coordinates} entries, '
                          f'got {state0.shape}')
     time = sample_times(t_end, output_interval)
-    states = integrate_waves(params, [gait], state0[None, :], time, method, rtol, atol, step,
-                             hold_interval)[:, 0]
+    states, outcome = integrate_waves(params, [gait], state0[None, :], time, method, rtol,
+                                      atol, step, hold_interval, with_outcome=True)
+    states = states[:, 0]
     settings = {'method': method, 'initial_angle': initial_angle,
-                'perturbation': perturbation, 'seed': seed, 'hold_interval': hold_interval}
+                'perturbation': perturbation, 'seed': seed, 'hold_interval': hold_interval,
+                'evaluations': int(outcome.evaluations[0])}
     settings.update({'rtol': rtol, 'atol': atol} if method == 'RK45' else {'step': step})
     q, qd = split_state(states, params)
     return SimulationResult(time, q, qd,

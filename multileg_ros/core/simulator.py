@@ -9,6 +9,7 @@ import math
 import numpy as np
 
 from multileg_ros.core import integrators, model
+from multileg_ros.core.model import coordinate_name
 from multileg_ros.core.kernel import first_non_finite, new_workspace
 from multileg_ros.core.simulation import (PAPER_INITIAL_ANGLE, initial_state, require_positive,
                                           split_state)
@@ -44,14 +45,6 @@ def validate_forces(values, n_links, max_force=math.inf):
         raise ValueError(f'force on link {beyond[0] + 1} is {forces[beyond[0]]:g}, beyond '
                          f'max_force {max_force:g}')
     return forces
-
-
-def coordinate_name(index, n_links):
-    """The name of entry ``index`` of a state ``[q, q_dot]``, ``q = [x_h, y_h, theta_1 ...]``."""
-    n_coordinates = n_links + 2
-    names = ['x_h', 'y_h'] + [f'theta_{i}' for i in range(1, n_links + 1)]
-    name = names[index % n_coordinates]
-    return name if index < n_coordinates else f'd{name}/dt'
 
 
 class ChainSimulator:
@@ -103,9 +96,9 @@ class ChainSimulator:
         """Simulated time as integer nanoseconds."""
         return self.step_index * self.step_ns
 
-    def set_forces(self, values):
+    def set_forces(self, values, max_force=math.inf):
         """Hold a new force command (validated, see :func:`validate_forces`)."""
-        self.forces = validate_forces(values, self.params.n_links)
+        self.forces = validate_forces(values, self.params.n_links, max_force)
 
     def zero_forces(self):
         self.forces = np.zeros(self.params.n_links)
@@ -158,6 +151,3 @@ class ChainSimulator:
     def link_endpoints(self):
         """Ends of the links from head to tail, ``(N+1, 2)``."""
         return model.link_endpoints(self.q, self.params)
-
-    def head_speed(self):
-        return math.hypot(*self.qd[:2])

@@ -6,15 +6,19 @@ mass, the link length and the time ``sqrt(l/g)``; the yaw inertia of a link is t
 shape.  Those are read-only here.
 """
 
-import math
+from dataclasses import replace
 
 import numpy as np
 
 from multileg_ros.core import gaits
-from multileg_ros.core.model import ChainParameters
+from multileg_ros.core.model import ChainParameters, finite_float
 
 __all__ = ['GAIT_PARAMETERS', 'BODY_PARAMETERS', 'PARAMETERS', 'ALIASES', 'canonical',
-           'parse_values', 'parse_axis', 'parse_assignment', 'study_point', 'default_value']
+           'parse_values', 'parse_axis', 'parse_assignment', 'study_point', 'default_value',
+           'parameter_help', 'FLOQUET_STEPS_PER_PERIOD']
+
+#: RK4 steps per forcing period of every study's Floquet analysis.
+FLOQUET_STEPS_PER_PERIOD = 600
 
 GAIT_PARAMETERS = ('phase_lag', 'period', 'amplitude', 'offset')
 BODY_PARAMETERS = ('spring_stiffness', 'damper_coefficient', 'drag_along', 'drag_across',
@@ -43,13 +47,16 @@ def canonical(name):
     return name
 
 
+def parameter_help():
+    """The study parameters with their aliases, for a command's help:
+    ``phase_lag (lag), period, ...``."""
+    alias_of = {name: alias for alias, name in ALIASES.items()}
+    return ', '.join(f'{name} ({alias_of[name]})' if name in alias_of else name
+                     for name in PARAMETERS)
+
+
 def _number(name, text):
-    try:
-        value = float(text)
-    except ValueError:
-        raise ValueError(f'{name}: not a number: {text!r}') from None
-    if not math.isfinite(value):
-        raise ValueError(f'{name}: values must be finite, got {text}')
+    value = finite_float(name, text)
     if name == 'n_links':
         if value != int(value) or value < 2:
             raise ValueError(f'n_links: values must be whole numbers >= 2, got {text}')
@@ -108,16 +115,19 @@ def default_value(gait_name, name):
     return getattr(gait, name) if name in GAIT_PARAMETERS else getattr(body, name)
 
 
-def study_point(gait_name, values):
-    """The body and gait of one study point.
+def study_point(gait_name, values, body=None):
+    """The body and gait of one study point: the one route from parameter values to them.
 
     Parameters
     ----------
     gait_name : {'constant', 'direct', 'retrograde'}
         The base gait.  A ``phase_lag`` given in ``values`` is the signed lag itself
-        (retrograde < 0 < direct), except for the constant gait, which has none.
+        (retrograde < 0 < direct), except for the constant gait, which has none; a lag whose
+        sign is not the gait's names the gait after the lag (``lag -0.628``).
     values : dict
-        ``{parameter: value}``; others keep their defaults.
+        ``{parameter: value}`` of :data:`PARAMETERS`; others keep their defaults.
+    body : ChainParameters, optional
+        The body whose values ``values`` changes (default: the paper's).
 
     Returns
     -------
@@ -132,12 +142,13 @@ def study_point(gait_name, values):
     if unknown:
         raise ValueError(f'unknown parameter {sorted(unknown)[0]!r}; choose from '
                          f'{", ".join(PARAMETERS)}')
-    body = ChainParameters(**{name: values[name] for name in BODY_PARAMETERS
-                              if name in values})
+    body_values = {name: values[name] for name in BODY_PARAMETERS if name in values}
+    body = replace(body, **body_values) if body is not None else ChainParameters(**body_values)
     wave = {name: values[name] for name in GAIT_PARAMETERS if name in values}
     if gait_name == 'constant' or 'phase_lag' not in wave:
         return body, gaits.make_gait(gait_name, **wave)
-    lag = wave['phase_lag']
-    return body, gaits.WaveGait(name=f'lag {lag:+.3f}', **{
+    lag = finite_float('phase_lag', wave['phase_lag'])
+    signed_like_the_gait = gaits.signed_lag(gait_name, lag) == lag
+    return body, gaits.WaveGait(name=gait_name if signed_like_the_gait else f'lag {lag:+.3f}', **{
         'amplitude': gaits.PAPER_AMPLITUDE, 'offset': gaits.PAPER_OFFSET,
         'period': gaits.PAPER_PERIOD, **wave})

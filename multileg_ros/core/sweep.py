@@ -26,7 +26,7 @@ from multileg_ros.core.simulation import initial_state, simulate_batch
 from multileg_ros.core.study_parameters import parse_axis, PARAMETERS, study_point
 
 __all__ = ['AXES', 'parse_axis', 'SweepSpec', 'run_batch', 'run_sweep', 'write_table',
-           'plot_sweep', 'COLUMNS']
+           'write_csv', 'COLUMNS']
 
 AXES = PARAMETERS
 COLUMNS = METRIC_COLUMNS = ('leading_exponent', 'late_amplitude', 'late_head_speed',
@@ -60,8 +60,7 @@ class SweepSpec:
         if overlap:
             raise ValueError(f'{sorted(overlap)[0]} is both an axis and set')
         for _, values in self.points():
-            self.body_of(values)
-            self.gait_of(values)
+            self.point_of(values)
 
     @classmethod
     def from_dict(cls, data):
@@ -81,11 +80,9 @@ class SweepSpec:
         grid = itertools.product(*[values for _, values in self.axes])
         return [(index, dict(zip(names, values))) for index, values in enumerate(grid)]
 
-    def body_of(self, values):
-        return study_point(self.gait_name, {**(self.fixed or {}), **values})[0]
-
-    def gait_of(self, values):
-        return study_point(self.gait_name, {**(self.fixed or {}), **values})[1]
+    def point_of(self, values):
+        """The body and gait at a grid point (the fixed values, then the axes')."""
+        return study_point(self.gait_name, {**(self.fixed or {}), **values})
 
     @property
     def columns(self):
@@ -102,7 +99,7 @@ class SweepSpec:
         for index, values in self.points():
             if index in skip:
                 continue
-            groups.setdefault(self.body_of(values), []).append((index, values))
+            groups.setdefault(self.point_of(values)[0], []).append((index, values))
         chunks = []
         for members in groups.values():
             count = max(math.ceil(len(members) / max_batch),
@@ -118,8 +115,9 @@ def run_batch(spec_dict, members):
     A plain function of plain data, so that process pools and Dask can ship it.
     """
     spec = SweepSpec.from_dict(spec_dict)
-    params = spec.body_of(members[0][1])
-    gait_list = [spec.gait_of(values) for _, values in members]
+    points = [spec.point_of(values) for _, values in members]
+    params = points[0][0]
+    gait_list = [gait for _, gait in points]
     exponents = [exponent for exponent, _, _ in
                  floquet.leading_modes(params, gait_list, spec.floquet_steps)]
     if spec.exponent_only:
@@ -133,7 +131,7 @@ def run_batch(spec_dict, members):
     for b, ((index, values), exponent) in enumerate(zip(members, exponents)):
         metrics = result.metrics(b)
         speed = metrics['late_head_speed']
-        weight = params.n_links * params.mass
+        weight = params.total_mass
         rows.append({'index': index, **values, 'leading_exponent': exponent,
                      'late_amplitude': largest_late_amplitude(metrics),
                      'late_head_speed': speed, 'mean_power': metrics['mean_power'],
@@ -233,50 +231,33 @@ def _run_on_dask(spec_dict, batches, scheduler, workers, collect):
 
 def write_table(path, rows, axis_names, metric_columns=METRIC_COLUMNS):
     """A tidy CSV: one row per point, the axes then the metrics."""
+    write_csv(path, ['index'] + list(axis_names) + list(metric_columns), rows)
+
+
+def write_csv(path, columns, rows):
+    """A CSV file: the header ``columns``, then one line per row.
+
+    Parameters
+    ----------
+    rows : iterable of dict or of sequence
+        A dict gives the value of each column (a missing one or ``None``: empty); a sequence
+        gives the columns in order.
+    """
     import csv
-    columns = ['index'] + list(axis_names) + list(metric_columns)
     with open(path, 'w', newline='') as stream:
-        writer = csv.DictWriter(stream, fieldnames=columns, extrasaction='ignore')
-        writer.writeheader()
+        writer = csv.writer(stream)
+        writer.writerow(columns)
         for row in rows:
-            writer.writerow({k: ('' if row.get(k) is None else row.get(k)) for k in columns})
+            if isinstance(row, dict):
+                row = [row.get(column) for column in columns]
+            writer.writerow(['' if value is None else value for value in row])
 
 
 def plot_sweep(rows, axis_names, out_dir, image_format='png'):
-    """A line plot per metric for one axis, heat maps for two; returns the files written."""
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-    out_dir = Path(out_dir)
-    metrics = ('leading_exponent', 'late_amplitude', 'late_head_speed', 'cost_of_transport')
-    if len(axis_names) == 1:
-        name = axis_names[0]
-        x = [row[name] for row in rows]
-        fig, axes = plt.subplots(len(metrics), 1, figsize=(7, 2.2 * len(metrics)), sharex=True)
-        for ax, metric in zip(axes, metrics):
-            ax.plot(x, [np.nan if row[metric] is None else row[metric] for row in rows], 'o-',
-                    ms=3)
-            ax.set_ylabel(metric.replace('_', ' '))
-            ax.grid(alpha=0.3)
-        axes[0].axhline(0.0, color='k', lw=0.6)
-        axes[-1].set_xlabel(name)
-    elif len(axis_names) == 2:
-        first, second = axis_names
-        xs = sorted({row[first] for row in rows})
-        ys = sorted({row[second] for row in rows})
-        fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
-        for ax, metric in zip(axes, ('leading_exponent', 'cost_of_transport')):
-            grid = np.full((len(ys), len(xs)), np.nan)
-            for row in rows:
-                grid[ys.index(row[second]), xs.index(row[first])] = row[metric]
-            image = ax.pcolormesh(xs, ys, grid, shading='nearest')
-            fig.colorbar(image, ax=ax, label=metric.replace('_', ' '))
-            ax.set_xlabel(first)
-            ax.set_ylabel(second)
-    else:
-        return []
-    fig.tight_layout()
-    path = out_dir / f'sweep.{image_format}'
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return [path]
+    """Moved to :func:`multileg_ros.core.plotting.plot_sweep` (this name works for one more
+    release)."""
+    import warnings
+    from multileg_ros.core import plotting
+    warnings.warn('multileg_ros.core.sweep.plot_sweep is now '
+                  'multileg_ros.core.plotting.plot_sweep', DeprecationWarning, stacklevel=2)
+    return plotting.plot_sweep(rows, axis_names, out_dir, image_format)

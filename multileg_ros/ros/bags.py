@@ -14,6 +14,7 @@ import yaml
 
 from multileg_ros.core import analysis, model
 from multileg_ros.core.model import ChainParameters
+from multileg_ros.ros.stamps import time_ns_of, yaw_of
 
 __all__ = ['BagError', 'RecordedRun', 'read_run', 'TOPIC_TYPES', 'LABEL_KEY']
 
@@ -80,10 +81,6 @@ def _typestore():
     return get_typestore(Stores.ROS2_KILTED)
 
 
-def _stamp_ns(header):
-    return header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
-
-
 def _label(path):
     metadata = path / 'metadata.yaml'
     try:
@@ -143,7 +140,7 @@ def _rebuild(path, series):
     by_stamp = {}
     for topic in REQUIRED_TOPICS:
         for msg in series[topic]:
-            by_stamp.setdefault(_stamp_ns(msg.header), {})[topic] = msg
+            by_stamp.setdefault(time_ns_of(msg.header.stamp), {})[topic] = msg
     stamps = sorted(s for s, msgs in by_stamp.items() if len(msgs) == len(REQUIRED_TOPICS))
     if not stamps:
         raise BagError(f'{path}: no stamp at which joint_states, head_pose and head_twist '
@@ -161,16 +158,15 @@ def _rebuild(path, series):
     qd = np.empty_like(q)
     for k, r in enumerate(rows):
         pose, twist = r['head_pose'].pose, r['head_twist'].twist
-        q[k, :2] = pose.position.x, pose.position.y
-        q[k, 2] = 2.0 * np.arctan2(pose.orientation.z, pose.orientation.w)
+        q[k, :3] = pose.position.x, pose.position.y, yaw_of(pose.orientation)
         qd[k, :3] = twist.linear.x, twist.linear.y, twist.angular.z
-    q[:, 3:] = q[:, 2:3] - np.cumsum(phi, axis=1)
-    qd[:, 3:] = qd[:, 2:3] - np.cumsum(phi_dot, axis=1)
+    q[:, 2:] = model.link_yaws(q[:, 2], phi)
+    qd[:, 2:] = model.link_yaws(qd[:, 2], phi_dot)
     stamps = np.array(stamps, dtype=np.int64)
     applied = series['applied_forces']
     # The simulator stamps its first applied_forces at the start of the run: time zero, also
     # when the stamps are wall-clock times.
-    origin = min((_stamp_ns(m.header) for m in applied), default=int(stamps[0]))
+    origin = min((time_ns_of(m.header.stamp) for m in applied), default=int(stamps[0]))
     return RecordedRun(_label(path), path, (stamps - origin) * 1e-9, q, qd,
                        _held_forces(applied, stamps, n_links))
 
@@ -179,7 +175,7 @@ def _held_forces(messages, stamps_ns, n_links):
     """The force held at each stamp: the last ``applied_forces`` at or before it."""
     if not messages:
         return None
-    applied = sorted(((_stamp_ns(m.header), i, m.effort) for i, m in enumerate(messages)),
+    applied = sorted(((time_ns_of(m.header.stamp), i, m.effort) for i, m in enumerate(messages)),
                      key=lambda item: (item[0], item[1]))
     applied_stamps = np.array([a[0] for a in applied])
     values = np.array([np.asarray(a[2], dtype=float) for a in applied])

@@ -20,9 +20,13 @@ from std_msgs.msg import ColorRGBA, Float64MultiArray, MultiArrayDimension
 from visualization_msgs.msg import Marker, MarkerArray
 
 from multileg_ros.core.simulator import validate_forces
+from multileg_ros.ros.stamps import planar_quaternion, split_time_ns, time_ns_of, yaw_of
+
+__all__ = ['WORLD_FRAME', 'float_array', 'time_msg', 'time_ns_of', 'clock_msg',
+           'joint_state_msg', 'head_pose_msg', 'yaw_of', 'head_twist_msg', 'forces_msg',
+           'forces_from_msg', 'forces_from_serialized', 'body_markers_msg']
 
 WORLD_FRAME = 'odom'
-NANOSECONDS = 1_000_000_000
 
 
 def float_array(values):
@@ -32,17 +36,12 @@ def float_array(values):
 
 def time_msg(time_ns, msg=None):
     """``builtin_interfaces/Time`` from integer nanoseconds."""
-    seconds, nanoseconds = divmod(int(time_ns), NANOSECONDS)
+    seconds, nanoseconds = split_time_ns(time_ns)
     if msg is None:
         return Time(sec=seconds, nanosec=nanoseconds)
     msg.sec = seconds
     msg.nanosec = nanoseconds
     return msg
-
-
-def time_ns_of(stamp):
-    """Integer nanoseconds of a ``builtin_interfaces/Time``."""
-    return stamp.sec * NANOSECONDS + stamp.nanosec
 
 
 def clock_msg(time_ns, msg=None):
@@ -73,14 +72,8 @@ def head_pose_msg(time_ns, x, y, yaw, frame_id=WORLD_FRAME, msg=None):
     msg.header.frame_id = frame_id
     msg.pose.position.x = float(x)
     msg.pose.position.y = float(y)
-    msg.pose.orientation.z = math.sin(0.5 * yaw)
-    msg.pose.orientation.w = math.cos(0.5 * yaw)
+    msg.pose.orientation.z, msg.pose.orientation.w = planar_quaternion(yaw)
     return msg
-
-
-def yaw_of(orientation):
-    """Yaw [rad] of a planar quaternion."""
-    return 2.0 * math.atan2(orientation.z, orientation.w)
 
 
 def head_twist_msg(time_ns, vx, vy, yaw_rate, frame_id=WORLD_FRAME, msg=None):

@@ -21,6 +21,7 @@ from multileg_ros.ros.node_main import (PolledCallbackGroup, publisher_without_e
 from multileg_ros.ros.node_parameters import ParameterSpec
 from multileg_ros.ros.urdf import chain_urdf, joint_names, link_names
 from multileg_ros.core.simulator import ChainSimulator
+from multileg_ros.core.stepping import Event, LOCK_STEP_RETRY_WALL, rate_problem, RunSchedule
 
 NODE_NAME = 'sim_node'
 # Transient-local: a recorder whose reader matches a moment late still gets the first states.
@@ -36,11 +37,6 @@ CLOCK_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
 # As robot_state_publisher offers it: every later subscriber gets the description.
 DESCRIPTION_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-# Behind the wall clock by up to this much [s], the simulation catches up in one burst (a
-# reliable reader leaving holds a 1 kHz publisher for 0.2-0.6 s); beyond it, it re-anchors
-# and warns that it cannot keep the real-time factor.
-MAX_CATCH_UP_WALL = 1.0
-LOCK_STEP_RETRY_WALL = 1.0
 # As fast as possible, one timer callback runs this long [s] before commands and services
 # get their turn.
 FAST_SLICE_WALL = 0.005
@@ -102,12 +98,6 @@ PARAMETERS = [
 ]
 
 
-def _steps_per(rate, step):
-    """Whole number of steps in one period of ``rate``, or ``None``."""
-    steps = 1.0 / (rate * step)
-    return int(round(steps)) if abs(steps - round(steps)) < 1e-6 and round(steps) >= 1 else None
-
-
 def check_parameters(values):
     """Cross-field checks of sim_node's parameters; returns the reason for refusal or ``None``."""
     try:
@@ -117,12 +107,7 @@ def check_parameters(values):
     step = values['integration_step']
     if abs(round(step * 1e9) - step * 1e9) > 1e-3:
         return f'integration_step {step:g} s is not a whole number of nanoseconds'
-    for name in ('publish_rate', 'marker_rate'):
-        rate = values[name]
-        if (rate > 0.0 or name == 'publish_rate') and _steps_per(rate, step) is None:
-            return (f'{name} {rate:g} Hz does not divide the step rate {1.0 / step:g} Hz of '
-                    f'integration_step {step:g} s')
-    return None
+    return rate_problem(step, values['publish_rate'], values['marker_rate'], 'integration_step')
 
 
 class SimNode(Node):
@@ -135,21 +120,17 @@ class SimNode(Node):
         super().__init__(NODE_NAME, **kwargs)
         values = node_parameters.declare(self, NODE_NAME, PARAMETERS, check_parameters,
                                          self._on_parameters_set)
-        self.command_timeout = values['command_timeout']
         self.max_force = values['max_force']
         params = ChainParameters(**{name: values[name] for name in ChainParameters.names()})
         self.sim = ChainSimulator(params, values['integration_step'], values['initial_angle'],
                                   values['perturbation'], values['seed'])
-        step = values['integration_step']
-        self.publish_every = _steps_per(values['publish_rate'], step)
-        self.marker_every = (_steps_per(values['marker_rate'], step)
-                             if values['marker_rate'] > 0.0 else None)
-        self.real_time_factor = values['real_time_factor']
+        self.schedule = RunSchedule(
+            self.sim, values['publish_rate'], values['marker_rate'], values['duration'],
+            values['command_timeout'], values['real_time_factor'], values['lock_step'],
+            values['steps_per_command'])
         self.lock_step = values['lock_step']
         self.owns_time = (self.lock_step or values['publish_clock']
-                          or self.real_time_factor != 1.0)
-        self.duration_steps = (math.ceil(values['duration'] / step - 1e-9)
-                               if values['duration'] > 0.0 else None)
+                          or values['real_time_factor'] != 1.0)
         self.joint_names = joint_names(params.n_links)
         self.frame_id = values['frame_id']
 
@@ -177,25 +158,14 @@ class SimNode(Node):
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.create_service(SetBool, '~/pause', self._on_pause)
 
-        self.paused = False
-        self.finished = False
         self.rejected_commands = 0
         self.accepted_commands = 0
-        self.last_command_step = None
-        self.command_timed_out = False
-        self.steps_per_command = values['steps_per_command']
         self.link_names = link_names(params.n_links)
-        self.next_progress = 1
-        self.started = False
-        self.awaited_step = None
-        self.asked_again = 0
-        self.final_command_pending = False
         self.published_states = 0
         self.published_applied = 0
         self.published_clock = 0
         self.timer = None
-        self.wall_origin_ns = time.time_ns()
-        self._anchor()
+        self.wall_origin_ns = None
         self.wait_for_subscribers = values['wait_for_subscribers']
         self.wait_for_topics = [topic for topic in values['wait_for_topics']
                                 if topic != '/clock' or self.clock_pub is not None]
@@ -203,7 +173,7 @@ class SimNode(Node):
             self.get_logger().info(f'waiting for {self.wait_for_subscribers} subscriber(s) of '
                                    f'{", ".join(self.wait_for_topics)}')
             self.start_timer = self.create_timer(0.05, self._start_when_subscribed,
-                                                  clock=STEADY_CLOCK)
+                                                 clock=STEADY_CLOCK)
         else:
             self._start()
 
@@ -228,142 +198,102 @@ class SimNode(Node):
         self._start()
 
     def _start(self):
-        step = self.sim.step_size
-        self.started = True
+        schedule, step = self.schedule, self.sim.step_size
+        schedule.start()
         self.wall_origin_ns = time.time_ns()
-        self._anchor()
-        self._publish_state()
+        self._publish_state(markers=schedule.marker_every is not None)
         self._publish_applied_forces()
         if self.lock_step:
             self._await_command()
             self.timer = self.create_timer(LOCK_STEP_RETRY_WALL, self._repeat_clock,
                                            clock=STEADY_CLOCK)
-            mode = (f'lock-step: {self.steps_per_command} step(s) per link_forces command')
-        elif self.real_time_factor == 0.0:
+            mode = f'lock-step: {schedule.steps_per_command} step(s) per link_forces command'
+        elif schedule.real_time_factor == 0.0:
             self.timer = self.create_timer(0.0, self._run_fast, clock=STEADY_CLOCK)
             mode = 'as fast as possible'
         else:
-            period = self.publish_every * step / self.real_time_factor
+            period = schedule.publish_every * step / schedule.real_time_factor
             self.timer = self.create_timer(period, self._run_paced, clock=STEADY_CLOCK)
-            mode = f'real-time factor {self.real_time_factor:g}'
+            mode = f'real-time factor {schedule.real_time_factor:g}'
         self.get_logger().info(
             f'simulating N={self.sim.params.n_links} links, step {step:g} s, publishing every '
-            f'{self.publish_every} steps, {mode}'
+            f'{schedule.publish_every} steps, {mode}'
             + (', publishing /clock' if self.owns_time else ''))
-
-    # -- time -------------------------------------------------------------------------------
-    def _anchor(self):
-        """Tie the current simulated time to now on the wall clock."""
-        self.anchor_wall = time.monotonic()
-        self.anchor_step = self.sim.step_index
 
     def _stamp_ns(self):
         if self.owns_time:
             return self.sim.time_ns
         return self.wall_origin_ns + self.sim.time_ns
 
-    # -- stepping ---------------------------------------------------------------------------
+    # -- events to messages -----------------------------------------------------------------
     def _advance(self, n_steps):
-        """Advance up to ``n_steps`` steps, publishing at every publish instant passed."""
-        sim = self.sim
-        for step in range(n_steps):
-            if self.finished or sim.failed:
-                return
-            self._check_command_timeout()
-            if not sim.advance(1):
+        """Advance up to ``n_steps`` steps, publishing what falls due on the way."""
+        self._publish_due(self.schedule.steps(n_steps))
+
+    def _publish_due(self, dues):
+        """Turn the events of a stretch of the run into messages and log lines."""
+        sim, schedule = self.sim, self.schedule
+        for due in dues:
+            if Event.FORCES_TIMED_OUT in due:
+                self._publish_applied_forces()
+                waited = (due.step_index - schedule.last_command_step) * sim.step_size
+                self.get_logger().warning(
+                    f'no link_forces for {waited:.3g} s (command_timeout); force set to zero')
+            if Event.FAILED in due:
                 self.get_logger().error(
                     f'state became non-finite at t = {sim.time:.6g} s (first '
                     f'{sim.failed_coordinate()}); integration stopped, the last finite state '
                     'is kept (call ~/reset to start again)')
-                return
-            reached_end = (self.duration_steps is not None
-                           and sim.step_index >= self.duration_steps)
-            if self.lock_step and (step == n_steps - 1 or reached_end):
-                # Ask for the next command before publishing: the gait node computes it
-                # while the states go out.
-                self._await_command()
-            if sim.step_index % self.publish_every == 0:
-                self._publish_state()
-            if self.duration_steps is not None:
-                self._report_progress()
-                if sim.step_index >= self.duration_steps:
-                    if sim.step_index % self.publish_every:
-                        self._publish_state()
-                    self.get_logger().info(f'reached duration {sim.time:g} s after publishing '
-                                           f'{self.published_states} states; stopping')
-                    if self.lock_step:
-                        # Stay for the command of the final time, so that applied_forces
-                        # covers every published state.
-                        self.final_command_pending = True
-                    else:
-                        self._finish()
-                    return
+            if Event.FELL_BEHIND in due:
+                self.get_logger().warning(
+                    f'cannot keep real-time factor {schedule.real_time_factor:g}: '
+                    f'{due.steps_behind} steps behind, skipping ahead',
+                    throttle_duration_sec=5.0)
+            if Event.COMMAND_DUE in due:
+                # Asked before the states go out: the gait node computes the command
+                # meanwhile.
+                self._publish_clock()
+            if Event.STATE in due:
+                self._publish_state(markers=Event.MARKERS in due)
+            if Event.PROGRESS in due:
+                self.get_logger().info(f'progress {10 * (schedule.next_progress - 1)} % '
+                                       f'(t = {sim.time:g} s)')
+            if Event.END in due:
+                self.get_logger().info(f'reached duration {sim.time:g} s after publishing '
+                                       f'{self.published_states} states; stopping')
+            if Event.FINISHED in due:
+                self._finish()
 
     def _finish(self):
         """End of the run: say what was published, for a check of a recording."""
-        self.finished = True
         clock = f', /clock {self.published_clock}' if self.clock_pub is not None else ''
         self.get_logger().info(
             f'published joint_states, head_pose, head_twist {self.published_states} each, '
             f'applied_forces {self.published_applied}{clock}; link_forces taken '
             f'{self.accepted_commands}, rejected {self.rejected_commands}'
-            + (f'; ticks asked again {self.asked_again}' if self.lock_step else ''))
+            + (f'; ticks asked again {self.schedule.asked_again}' if self.lock_step else ''))
 
-    def _report_progress(self):
-        if 10 * self.sim.step_index >= self.next_progress * self.duration_steps:
-            self.get_logger().info(f'progress {10 * self.next_progress} % '
-                                   f'(t = {self.sim.time:g} s)')
-            self.next_progress += 1
+    @property
+    def finished(self):
+        return self.schedule.finished
 
     def _repeat_clock(self):
         """Publish the awaited time again when no command came for it (a lost first answer)."""
-        waited = time.monotonic() - self.anchor_wall
-        if self.final_command_pending and waited > LOCK_STEP_RETRY_WALL:
+        events = self.schedule.retry()
+        if Event.COMMAND_DUE in events:
+            self._publish_clock()
+        elif Event.FINISHED in events:
             self._finish()
-        elif (not self.paused and not self.finished and not self.sim.failed
-                and waited > LOCK_STEP_RETRY_WALL):
-            self.asked_again += 1
-            self._await_command(again=True)
 
     def _run_fast(self):
         """As fast as possible: publish intervals back to back for a slice of wall time, so
         that the executor's cost per callback is paid once per slice, not per interval."""
         self._apply_pending_command()
-        slice_end = time.monotonic() + FAST_SLICE_WALL
-        while not self.paused and not self.finished and not self.sim.failed:
-            self._advance(self.publish_every)
-            if time.monotonic() >= slice_end:
-                break
+        self._publish_due(self.schedule.fast(FAST_SLICE_WALL))
 
     def _run_paced(self):
         self._apply_pending_command()
-        if self.paused:
-            return
-        elapsed = time.monotonic() - self.anchor_wall
-        target = self.anchor_step + int(elapsed * self.real_time_factor / self.sim.step_size
-                                        + 1e-9)
-        behind = target - self.sim.step_index
-        limit = max(self.publish_every, int(MAX_CATCH_UP_WALL * self.real_time_factor
-                                            / self.sim.step_size))
-        if behind > limit:
-            self.get_logger().warning(
-                f'cannot keep real-time factor {self.real_time_factor:g}: '
-                f'{behind} steps behind, skipping ahead', throttle_duration_sec=5.0)
-            self.anchor_wall = time.monotonic()
-            self.anchor_step = self.sim.step_index + limit
-            behind = limit
-        self._advance(behind)
-
-    def _check_command_timeout(self):
-        if self.last_command_step is None or self.command_timed_out:
-            return
-        waited = (self.sim.step_index - self.last_command_step) * self.sim.step_size
-        if waited > self.command_timeout:
-            self.sim.zero_forces()
-            self._publish_applied_forces()
-            self.command_timed_out = True
-            self.get_logger().warning(
-                f'no link_forces for {waited:.3g} s (command_timeout); force set to zero')
+        self._publish_due(self.schedule.paced())
 
     # -- callbacks --------------------------------------------------------------------------
     def _on_command(self, raw):
@@ -394,42 +324,31 @@ class SimNode(Node):
                 f'rejected link_forces command ({error}); {self.rejected_commands} rejected so '
                 'far, keeping the last good command', throttle_duration_sec=1.0)
             return
-        self.sim.forces = forces
+        taken = self.schedule.take_command(forces)
         self.accepted_commands += 1
-        self.last_command_step = self.sim.step_index
-        if self.started:
+        if self.schedule.started:
             self._publish_applied_forces()
-        if self.final_command_pending:
+        if Event.FINISHED in taken:
             self._finish()
             return
-        if self.command_timed_out:
-            self.command_timed_out = False
+        if Event.RESUMED in taken:
             self.get_logger().info('link_forces resumed')
-        if (self.lock_step and self.started and not self.paused and not self.finished
-                and not self.sim.failed):
-            self._advance(self.steps_per_command)
-            self.anchor_wall = time.monotonic()
+        if self.lock_step:
+            self._publish_due(self.schedule.command_steps())
 
     def _on_parameters_set(self, parameters):
         for parameter in parameters:
             if parameter.name == 'command_timeout':
-                self.command_timeout = parameter.value
+                self.schedule.command_timeout = parameter.value
             elif parameter.name == 'max_force':
                 self.max_force = parameter.value
 
     def _on_reset(self, request, response):
-        self.sim.reset(self.get_parameter('initial_angle').value,
-                       self.get_parameter('perturbation').value,
-                       self.get_parameter('seed').value)
-        self.sim.zero_forces()
-        self.last_command_step = None
-        self.command_timed_out = False
-        self.finished = False
-        self.final_command_pending = False
-        self.next_progress = 1
+        self.schedule.reset(self.get_parameter('initial_angle').value,
+                            self.get_parameter('perturbation').value,
+                            self.get_parameter('seed').value)
         self.wall_origin_ns = time.time_ns()
-        self._anchor()
-        self._publish_state()
+        self._publish_state(markers=self.schedule.marker_every is not None)
         self._publish_applied_forces()
         if self.lock_step:
             self._await_command(again=True)
@@ -438,15 +357,14 @@ class SimNode(Node):
         return response
 
     def _on_pause(self, request, response):
-        self.paused = bool(request.data)
-        if not self.paused:
-            self._anchor()
+        self.schedule.pause(request.data)
+        paused = self.schedule.paused
         response.success = True
-        response.message = f'{"paused" if self.paused else "running"} at t = {self.sim.time:g} s'
+        response.message = f'{"paused" if paused else "running"} at t = {self.sim.time:g} s'
         return response
 
     # -- output -----------------------------------------------------------------------------
-    def _publish_state(self):
+    def _publish_state(self, markers):
         self.published_states += 1
         sim = self.sim
         stamp = self._stamp_ns()
@@ -457,7 +375,7 @@ class SimNode(Node):
             stamp, *sim.head_pose(), frame_id=self.frame_id, msg=self.pose_msg))
         self.twist_pub.publish(conversions.head_twist_msg(
             stamp, *sim.head_velocity(), frame_id=self.frame_id, msg=self.twist_msg))
-        if self.marker_every and sim.step_index % self.marker_every == 0:
+        if markers:
             self.marker_pub.publish(conversions.body_markers_msg(stamp, sim.link_endpoints(),
                                                                  self.frame_id))
         if not self.lock_step:
@@ -479,8 +397,7 @@ class SimNode(Node):
 
     def _await_command(self, again=False):
         """Lock-step: publish the current time once, which the gait node answers."""
-        if again or self.awaited_step != self.sim.step_index:
-            self.awaited_step = self.sim.step_index
+        if self.schedule.ask_for_command(again):
             self._publish_clock()
 
     def _publish_clock(self):

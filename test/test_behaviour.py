@@ -1,0 +1,142 @@
+"""What the package computes does not change under a refactoring: the outputs of the commands
+a user runs, byte for byte, against those recorded from the code before it.
+
+    python test/test_behaviour.py --write    # record this numeric stack's outputs anew
+
+Recorded: a short lock-step ``multileg demo``, each topic of each gait's bag message for
+message (its stamps are simulated time, so the bytes repeat; they are the same on every
+numeric stack recorded), and its metrics.json; ``multileg reproduce``'s metrics.json; a
+sweep's CSV table; ``multileg critical`` with a bracket (value, type and mode).  The last
+three differ in the last bits between numeric stacks (numpy, scipy, numba), so they are
+recorded per stack and compared byte for byte on a recorded stack; on another one they must
+agree to 1e-9 with the first stack in the record.
+"""
+
+import hashlib
+import json
+from pathlib import Path
+import subprocess
+import sys
+
+import numba
+import numpy as np
+import pytest
+import scipy
+
+from ros_helpers import BIN, fresh_domain_id
+
+REFERENCE = Path(__file__).resolve().parent / 'data' / 'behaviour.json'
+GAITS = ('constant', 'direct', 'retrograde')
+SWEEP = ['--axis', 'phase_lag=-0.6:0.6:3', '--axis', 'k=1,1.5', '--t-end', '40']
+CRITICAL = ['--gait', 'direct', '--param', 'k', '--bracket', '1,2']
+
+
+def multileg(*args):
+    result = subprocess.run([str(BIN / 'multileg'), *map(str, args)], capture_output=True,
+                            text=True, timeout=1200)
+    assert result.returncode == 0, result.stderr
+    return result
+
+
+def digest(data):
+    return hashlib.sha256(data).hexdigest()
+
+
+def bag_digests(bag):
+    """Per topic: the number of messages and the digest of their bytes in order."""
+    from rosbags.rosbag2 import Reader
+    hashes, counts = {}, {}
+    with Reader(bag) as reader:
+        for connection, _, raw in reader.messages():
+            topic = connection.topic.lstrip('/')
+            hashes.setdefault(topic, hashlib.sha256()).update(bytes(raw))
+            counts[topic] = counts.get(topic, 0) + 1
+    return {topic: [counts[topic], hashes[topic].hexdigest()] for topic in sorted(hashes)}
+
+
+def numeric_stack():
+    return f'numpy {np.__version__}, scipy {scipy.__version__}, numba {numba.__version__}'
+
+
+def reproduce(out):
+    multileg('reproduce', '--out', out)
+    return {'metrics.json': (out / 'metrics.json').read_text()}
+
+
+def lock_step_demo(out):
+    multileg('demo', '--out', out, '--t-end', '20', '--domain-id', min(fresh_domain_id(), 97))
+    recorded = {gait: bag_digests(out / gait) for gait in GAITS}
+    recorded['metrics.json'] = digest((out / 'metrics.json').read_bytes())
+    return recorded
+
+
+def sweep(out):
+    multileg('sweep', *SWEEP, '--out', out)
+    return {name.name: name.read_text() for name in sorted(out.glob('*.csv'))}
+
+
+def critical(out):
+    multileg('critical', *CRITICAL, '--json', out / 'critical.json')
+    return {'critical.json': (out / 'critical.json').read_text()}
+
+
+SAME_ON_EVERY_STACK = {'lock_step_demo': lock_step_demo}
+PER_STACK = {'reproduce': reproduce, 'sweep': sweep, 'critical': critical}
+
+
+def numbers(text):
+    """The numbers of a JSON or CSV text, in order."""
+    try:
+        return np.array(list(_json_numbers(json.loads(text))))
+    except json.JSONDecodeError:
+        return np.genfromtxt(text.splitlines(), delimiter=',', skip_header=1).ravel()
+
+
+def _json_numbers(value):
+    if isinstance(value, dict):
+        for key in sorted(value):
+            yield from _json_numbers(value[key])
+    elif isinstance(value, list):
+        for item in value:
+            yield from _json_numbers(item)
+    elif isinstance(value, (int, float)) and not isinstance(value, bool):
+        yield float(value)
+
+
+@pytest.mark.parametrize('case', sorted(SAME_ON_EVERY_STACK))
+def test_bags_equal_those_recorded_before(case, tmp_path):
+    expected = json.loads(REFERENCE.read_text())['every_stack'][case]
+    assert SAME_ON_EVERY_STACK[case](tmp_path) == expected
+
+
+@pytest.mark.parametrize('case', sorted(PER_STACK))
+def test_outputs_equal_those_recorded_before(case, tmp_path):
+    stacks = json.loads(REFERENCE.read_text())['per_stack']
+    outputs = PER_STACK[case](tmp_path)
+    if numeric_stack() in stacks:
+        assert outputs == stacks[numeric_stack()][case]
+    else:
+        expected = next(iter(stacks.values()))[case]
+        assert sorted(outputs) == sorted(expected)
+        for name, text in outputs.items():
+            np.testing.assert_allclose(numbers(text), numbers(expected[name]), rtol=1e-9,
+                                       atol=1e-12, err_msg=name)
+
+
+if __name__ == '__main__':
+    import tempfile
+    if sys.argv[1:] != ['--write']:
+        raise SystemExit('usage: python test/test_behaviour.py --write')
+    reference = (json.loads(REFERENCE.read_text()) if REFERENCE.exists()
+                 else {'every_stack': {}, 'per_stack': {}})
+    for cases, recorded in ((SAME_ON_EVERY_STACK, reference['every_stack']),
+                            (PER_STACK, reference['per_stack'].setdefault(numeric_stack(), {}))):
+        for name, case in cases.items():
+            with tempfile.TemporaryDirectory() as directory:
+                outputs = case(Path(directory))
+            if recorded.get(name, outputs) != outputs:
+                raise SystemExit(f'{name} differs from its record on another stack')
+            recorded[name] = outputs
+            print(name, 'recorded', flush=True)
+    REFERENCE.parent.mkdir(exist_ok=True)
+    REFERENCE.write_text(json.dumps(reference, indent=1, sort_keys=True) + '\n')
