@@ -1,5 +1,6 @@
 """``multileg analyze`` and ``plot``: metrics and figures of recorded runs."""
 
+from dataclasses import replace
 import sys
 
 from multileg_ros.cli.common import (positive_float, prepare_out_dir, print_metrics_table,
@@ -23,7 +24,7 @@ def _unique_labels(runs):
     for run in runs:
         label = run.label
         if label in labels:
-            label = f'{label} ({run.path})'
+            label = f'{label} ({run.settings["bag"]})'
         labels[label] = run
     return labels
 
@@ -37,9 +38,10 @@ def _model_params(args, n_links):
 
 
 def metrics_of_bags(paths, args):
+    """The metrics of each bag's run, with the body of ``--link-length``; and the runs."""
     runs = _unique_labels(_read_runs(paths))
-    return {label: run.metrics(_model_params(args, run.q.shape[1] - 2), args.threshold)
-            for label, run in runs.items()}, runs
+    return {label: replace(run, params=_model_params(args, run.params.n_links)).metrics(
+                args.threshold) for label, run in runs.items()}, runs
 
 
 def cmd_analyze(args):
@@ -58,11 +60,10 @@ def cmd_plot(args):
 
 
 def save_run_figures(runs, out_dir, image_format):
-    """Fig. 2 and Fig. 3 of recorded runs (``{label: RecordedRun}``), each file named."""
-    from multileg_ros.core.plotting import RunSeries, save_figures
-    series = [RunSeries(label, run.time, run.joint_angles, run.head_speed)
-              for label, run in runs.items()]
-    for path in save_figures(series, out_dir, image_format):
+    """Fig. 2 and Fig. 3 of recorded runs (``{label: run}``), each file named."""
+    from multileg_ros.core.plotting import save_figures
+    labelled = [replace(run, gait_name=label) for label, run in runs.items()]
+    for path in save_figures(labelled, out_dir, image_format):
         print(f'wrote {path}', file=sys.stderr)
 
 

@@ -41,8 +41,7 @@ def cmd_reproduce(args):
         results = [_simulate(params, gait, args) for gait in gait_list]
     metrics = {result.gait_name: analysis.result_metrics(result, args.threshold)
                for result in results}
-    runs = [_series(result) for result in results]
-    _write_outputs(out_dir, runs, metrics, args.format)
+    _write_outputs(out_dir, results, metrics, args.format)
     print_metrics_table(metrics)
     report_claims(metrics)
     return 0
@@ -56,14 +55,9 @@ def cmd_simulate(args):
     np.savez_compressed(out_dir / 'trajectory.npz', time=result.time, q=result.q, qd=result.qd,
                         forces=result.forces, **{'params_' + k: v for k, v in
                                                  params.as_dict().items()})
-    _write_outputs(out_dir, [_series(result)], metrics, args.format)
+    _write_outputs(out_dir, [result], metrics, args.format)
     print_metrics_table(metrics)
     return 0
-
-
-def _series(result):
-    from multileg_ros.core.plotting import RunSeries
-    return RunSeries.from_result(result)
 
 
 def _write_outputs(out_dir, runs, metrics, image_format):

@@ -99,8 +99,7 @@ def run_metrics(time, joint_angles, head_speed, forcing_power,
 
 def result_metrics(result, threshold=DEFAULT_ONSET_THRESHOLD):
     """:func:`run_metrics` of a :class:`multileg_ros.core.simulation.SimulationResult`."""
-    return run_metrics(result.time, result.joint_angles, result.head_speed,
-                       result.forcing_power, threshold)
+    return result.metrics(threshold)
 
 
 def largest_late_amplitude(metrics):

@@ -1,34 +1,17 @@
 """The paper's Fig. 2 and Fig. 3 layouts (matplotlib is imported lazily, with the Agg backend).
 
-A *run* here is any object with ``label``, ``time``, ``joint_angles`` and ``head_speed``:
-:class:`RunSeries` built from a simulation result or a bag.
+A *run* here is any object with ``label``, ``time``, ``joint_angles`` and ``head_speed``: a
+:class:`~multileg_ros.core.simulation.SimulationResult`, offline or read from a bag.
 """
-
-from dataclasses import dataclass
 
 import numpy as np
 
 from multileg_ros.core.analysis import reported_joints
 
-__all__ = ['RunSeries', 'save_figures', 'plot_joint_angles', 'plot_stability_map',
+__all__ = ['save_figures', 'plot_joint_angles', 'plot_stability_map',
            'plot_branch', 'plot_sweep', 'PANEL_LETTERS']
 
 PANEL_LETTERS = 'ABCDEFGHIJKLMNOPQRSTUVWXYZ'
-
-
-@dataclass
-class RunSeries:
-    """Sampled series of one run, as the figures need them."""
-
-    label: str
-    time: np.ndarray
-    joint_angles: np.ndarray
-    head_speed: np.ndarray
-
-    @classmethod
-    def from_result(cls, result, label=None):
-        return cls(label or result.gait_name, result.time, result.joint_angles,
-                   result.head_speed)
 
 
 def _pyplot():
@@ -42,8 +25,6 @@ def plot_joint_angles(run, axes=None):
     """Plot phi_1, phi_mid and phi_{N-1} of one run against time on ``axes``."""
     if axes is None:
         _, axes = _pyplot().subplots(figsize=(8, 3))
-    if not isinstance(run, RunSeries):
-        run = RunSeries.from_result(run)
     for joint in reported_joints(run.joint_angles.shape[-1] + 1):
         axes.plot(run.time, run.joint_angles[:, joint - 1], lw=0.8, label=f'$\\phi_{{{joint}}}$')
     axes.set_ylabel('joint angle [rad]')

@@ -6,13 +6,14 @@ paper used), and fixed-step classical Runge-Kutta.  Forces follow a travelling w
 (:class:`multileg_ros.core.gaits.WaveGait`) continuously, or sampled and held.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 import math
 
 import numpy as np
 
 from multileg_ros.core import integrators, model
 from multileg_ros.core.gaits import wave_array
+from multileg_ros.core.runs import SimulationResult
 
 __all__ = ['initial_state', 'perturb_joint_angles', 'split_state', 'simulate', 'simulate_many',
            'simulate_batch', 'integrate_waves', 'SimulationResult', 'BatchResult',
@@ -61,57 +62,6 @@ def split_state(state, params):
     """``(q, qd)`` views of a state array of shape ``(..., 2 (N+2))``."""
     n_coordinates = params.n_links + 2
     return state[..., :n_coordinates], state[..., n_coordinates:]
-
-
-@dataclass
-class SimulationResult:
-    """The sampled trajectory of one run.
-
-    Attributes
-    ----------
-    time : ndarray, shape (T,)
-    q, qd : ndarray, shape (T, N+2)
-    forces : ndarray, shape (T, N)
-        Leg forces applied at each sample.
-    params : multileg_ros.core.model.ChainParameters
-    gait_name : str
-    settings : dict
-        Integrator and initial-state settings of the run, and the right-hand-side evaluations
-        it took (``evaluations``).
-    """
-
-    time: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    forces: np.ndarray
-    params: model.ChainParameters
-    gait_name: str = 'custom'
-    settings: dict = field(default_factory=dict)
-
-    @property
-    def joint_angles(self):
-        """Joint angles, shape (T, N-1) [rad]."""
-        return model.joint_angles(self.q)
-
-    @property
-    def head_position(self):
-        """Head point, shape (T, 2)."""
-        return self.q[:, :2]
-
-    @property
-    def head_speed(self):
-        """Head speed, shape (T,)."""
-        return model.head_speed(self.qd)
-
-    @property
-    def forcing_power(self):
-        """Power delivered by the leg forces, shape (T,)."""
-        return model.power_balance(self.q, self.qd, self.forces, self.params)['forcing']
-
-    def plot(self, axes=None):
-        """Plot the joint angles phi_1, phi_mid, phi_{N-1} (imports matplotlib lazily)."""
-        from multileg_ros.core import plotting
-        return plotting.plot_joint_angles(self, axes=axes)
 
 
 def require_positive(**values):

@@ -6,14 +6,14 @@ links' yaws from the joint angles, and likewise for the velocities.  ``applied_f
 (stamped: the force held from its stamp on) gives the forcing power exactly.
 """
 
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import yaml
 
-from multileg_ros.core import analysis, model
+from multileg_ros.core import model
 from multileg_ros.core.model import ChainParameters
+from multileg_ros.core.runs import SimulationResult
 from multileg_ros.ros.stamps import time_ns_of, yaw_of
 
 __all__ = ['BagError', 'RecordedRun', 'read_run', 'TOPIC_TYPES', 'LABEL_KEY']
@@ -34,46 +34,9 @@ class BagError(Exception):
     """A bag that cannot be analysed; the message says why in one line."""
 
 
-@dataclass
-class RecordedRun:
-    """A run rebuilt from a bag.
-
-    Attributes
-    ----------
-    label : str
-        The label stored by the recorder (the gait), else the bag's directory name.
-    time : ndarray, shape (T,)
-        Header stamps [s].
-    q, qd : ndarray, shape (T, N+2)
-    forces : ndarray, shape (T, N) or None
-        Force held at each stamp, when the bag has ``applied_forces``.
-    """
-
-    label: str
-    path: Path
-    time: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    forces: np.ndarray
-
-    @property
-    def joint_angles(self):
-        return model.joint_angles(self.q)
-
-    @property
-    def head_speed(self):
-        return model.head_speed(self.qd)
-
-    def forcing_power(self, params):
-        if self.forces is None:
-            return np.full(self.time.shape, np.nan)
-        return model.power_balance(self.q, self.qd, self.forces, params)['forcing']
-
-    def metrics(self, params=None, threshold=analysis.DEFAULT_ONSET_THRESHOLD):
-        """The same metrics as an offline run (:func:`multileg_ros.core.analysis.run_metrics`)."""
-        params = params or ChainParameters(n_links=self.q.shape[1] - 2)
-        return analysis.run_metrics(self.time, self.joint_angles, self.head_speed,
-                                    self.forcing_power(params), threshold)
+#: A run read from a bag: a :class:`~multileg_ros.core.simulation.SimulationResult` whose
+#: ``gait_name`` is the recorder's label and whose ``settings`` name the bag.
+RecordedRun = SimulationResult
 
 
 def _typestore():
@@ -167,8 +130,9 @@ def _rebuild(path, series):
     # The simulator stamps its first applied_forces at the start of the run: time zero, also
     # when the stamps are wall-clock times.
     origin = min((time_ns_of(m.header.stamp) for m in applied), default=int(stamps[0]))
-    return RecordedRun(_label(path), path, (stamps - origin) * 1e-9, q, qd,
-                       _held_forces(applied, stamps, n_links))
+    return SimulationResult((stamps - origin) * 1e-9, q, qd,
+                            _held_forces(applied, stamps, n_links), ChainParameters(n_links),
+                            _label(path), {'bag': str(path)})
 
 
 def _held_forces(messages, stamps_ns, n_links):

@@ -1,0 +1,76 @@
+"""The result of one run, offline or recorded: the sampled trajectory with its metrics and
+figures (numpy only: reading a bag needs no compiler)."""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from multileg_ros.core import model
+
+__all__ = ['SimulationResult']
+
+
+@dataclass
+class SimulationResult:
+    """The sampled trajectory of one run, offline or read from a bag
+    (:func:`multileg_ros.ros.bags.read_run`), with its metrics and figures.
+
+    Attributes
+    ----------
+    time : ndarray, shape (T,)
+    q, qd : ndarray, shape (T, N+2)
+    forces : ndarray, shape (T, N) or None
+        Leg forces applied at each sample (``None``: not recorded).
+    params : multileg_ros.core.model.ChainParameters
+    gait_name : str
+        The run's label in tables and figures (a recorded run's: the recorder's label).
+    settings : dict
+        How the run was made: integrator and initial-state settings and the right-hand-side
+        evaluations it took (``evaluations``), or the bag it was read from (``bag``).
+    """
+
+    time: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    forces: np.ndarray
+    params: model.ChainParameters
+    gait_name: str = 'custom'
+    settings: dict = field(default_factory=dict)
+
+    @property
+    def label(self):
+        return self.gait_name
+
+    @property
+    def joint_angles(self):
+        """Joint angles, shape (T, N-1) [rad]."""
+        return model.joint_angles(self.q)
+
+    @property
+    def head_position(self):
+        """Head point, shape (T, 2)."""
+        return self.q[:, :2]
+
+    @property
+    def head_speed(self):
+        """Head speed, shape (T,)."""
+        return model.head_speed(self.qd)
+
+    @property
+    def forcing_power(self):
+        """Power delivered by the leg forces, shape (T,) (NaN where the forces are unknown)."""
+        if self.forces is None:
+            return np.full(self.time.shape, np.nan)
+        return model.power_balance(self.q, self.qd, self.forces, self.params)['forcing']
+
+    def metrics(self, threshold=None):
+        """The run's metrics (:func:`multileg_ros.core.analysis.run_metrics`)."""
+        from multileg_ros.core import analysis
+        threshold = analysis.DEFAULT_ONSET_THRESHOLD if threshold is None else threshold
+        return analysis.run_metrics(self.time, self.joint_angles, self.head_speed,
+                                    self.forcing_power, threshold)
+
+    def plot(self, axes=None):
+        """Plot the joint angles phi_1, phi_mid, phi_{N-1} (imports matplotlib lazily)."""
+        from multileg_ros.core import plotting
+        return plotting.plot_joint_angles(self, axes=axes)
