@@ -64,13 +64,19 @@ def fresh_domain_id():
 STARTED = []
 
 
-def start_console_script(name, parameters, domain_id, extra_args=()):
-    """Start an installed console script the way a user types it."""
+def start_console_script(name, parameters, domain_id, extra_args=(), extra_env=None):
+    """Start an installed console script the way a user types it (``extra_env``: variables
+    set on top of the test's environment)."""
     executable = BIN / name
     assert executable.exists(), f'{executable} is not installed'
     command = [str(executable)] + parameter_arguments(parameters) + list(extra_args)
+    return start_process(command, domain_id, extra_env)
+
+
+def start_process(command, domain_id, extra_env=None):
+    """Start ``command`` on ``domain_id``, its output collected as text."""
     # A process that hangs can be asked where: SIGABRT prints every thread's Python stack.
-    env = dict(ros_environment(domain_id), PYTHONFAULTHANDLER='1')
+    env = dict(ros_environment(domain_id), PYTHONFAULTHANDLER='1', **(extra_env or {}))
     process = subprocess.Popen(command, env=env,
                                stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                                stderr=subprocess.STDOUT, text=True)

@@ -45,6 +45,7 @@ def test_colcon_install_tree_runs(colcon_workspace, tmp_path):
     assert (share / 'package.xml').is_file()
     assert (share / 'config' / 'sim_node.yaml').is_file()
     assert (share / 'config' / 'gait_node.yaml').is_file()
+    assert (share / 'config' / 'fastdds_localhost_udp.xml').is_file()
     assert (share / 'launch' / 'walk.launch.xml').is_file()
     assert (prefix / 'share' / 'ament_index' / 'resource_index' / 'packages'
             / 'multileg_ros').is_file()

@@ -1,27 +1,45 @@
 """States keep flowing while a gait drives the body, and both nodes exit promptly on SIGINT.
 
-A round: sim_node at real time and gait_node (direct wave) in their own processes, a listener
-in the test process.  Once the gait's forces are applied, the listener counts joint_states for
-a window; then both nodes get SIGINT.  A round passes when at least 95 % of the states due in
-the window arrive, no gap between arrivals (the window's ends included) exceeds 10 publish
-periods, and both processes exit 0 within 5 s.
+A round: sim_node at real time, gait_node (direct wave) and a listener, each in its own
+process.  Once the gait's forces are applied, the listener counts joint_states for a window;
+then both nodes get SIGINT.  A round passes when at least 95 % of the states due in the window
+arrive, no gap between arrivals (the window's ends included) exceeds 10 publish periods, and
+both processes exit 0 within 5 s.
 
-One failure has a known signature and an open cause (the README's "A known pause"): every
-state arrives, but once in the window they all arrive 0.30-0.37 s late (``KNOWN_PAUSE_S``).
-A round whose only fault is that one pause is reported as an expected failure (``x``, with
-the pause's size), never as a pass; any other gap over 10 periods, a shortfall, or a late
-exit fails.
+The rounds run under two middleware settings.  ``localhost``: the suite's own,
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, under which Fast DDS adds its shared-memory
+transport.  There one failure has a known signature and a cause outside the package (the
+README's "A known pause"): every state arrives, but once in the window they all arrive
+0.30-0.37 s late (``KNOWN_PAUSE_S``), at the first periodic announcement of sim_node's
+participant.  Such a round, and only such a round, is reported as an expected failure (``x``,
+with the pause's size), never as a pass.  ``udp``: the package's profile
+``config/fastdds_localhost_udp.xml`` (UDP on loopback, no shared memory), under which every
+round must pass, the known pause included.
 """
 
-import gc
+import json
+from pathlib import Path
 import subprocess
+import sys
 import time
 
 import pytest
 
-from ros_helpers import kill_showing_stacks, Output, start_console_script
+from multileg_ros.ros.distributions import running_distribution
+from ros_helpers import (abort_showing_stacks, kill_showing_stacks, Output,
+                         start_console_script, start_process)
 
-# Run by hand with --count 25: Kilted 50 of 50, Jazzy 46 of 50 (one known pause each).
+HERE = Path(__file__).resolve().parent
+UDP_PROFILE = HERE.parent / 'config' / 'fastdds_localhost_udp.xml'
+# Fast DDS 2 (Jazzy) reads the first name, Fast DDS 3 (Kilted) the second.
+PROFILE_VARIABLE = {'jazzy': 'FASTRTPS_DEFAULT_PROFILES_FILE'}
+MIDDLEWARE = {
+    'localhost': {},
+    'udp': {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SYSTEM_DEFAULT',
+            PROFILE_VARIABLE.get(running_distribution(), 'FASTDDS_DEFAULT_PROFILES_FILE'):
+                str(UDP_PROFILE)},
+}
+# Run by hand with --count 25 (see the README's "A known pause" for the counts).
 ROUNDS = 2
 WINDOW_S = 3.0
 PUBLISH_PERIOD_S = 0.01
@@ -29,42 +47,32 @@ EXIT_TIMEOUT_S = 5.0
 KNOWN_PAUSE_S = (0.30, 0.37)
 
 
-def count_states(participant, window_s, after_s=KNOWN_PAUSE_S[1]):
-    """Arrival times of joint_states from the moment the gait's forces are first applied until
-    ``after_s`` beyond a window of ``window_s`` seconds, on the monotonic clock, with the
-    window's start and end."""
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from sensor_msgs.msg import JointState
-    qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-    arrivals, forced = [], []
-    participant.node.create_subscription(JointState, 'joint_states',
-                                         lambda _: arrivals.append(time.monotonic()), qos)
-    participant.node.create_subscription(
-        JointState, 'applied_forces',
-        lambda msg: forced.append(any(abs(f) > 0.0 for f in msg.effort)), qos)
-    participant.spin_until(lambda: any(forced) and arrivals, 60.0, 'the gait driving the body')
-    # The test process has made many objects by now: its full collections took 0.3 s, which
-    # the listener would count as the node's gaps.
-    gc.collect()
-    gc.disable()
+def count_states(domain_id, window_s, middleware, after_s=KNOWN_PAUSE_S[1]):
+    """Arrival times of joint_states at a listener in its own process, from the moment the
+    gait's forces are first applied until ``after_s`` beyond a window of ``window_s``
+    seconds, on the monotonic clock, with the window's start and end."""
+    listener = start_process([sys.executable, str(HERE / 'round_listener.py'), str(window_s),
+                              str(after_s)], domain_id, middleware)
     try:
-        start = time.monotonic()
-        participant.spin_for(window_s)
-        end = time.monotonic()
-        participant.spin_for(after_s)
-    finally:
-        gc.enable()
-    return [t for t in arrivals if t >= start], start, end
+        output, _ = listener.communicate(timeout=90.0 + window_s + after_s)
+    except subprocess.TimeoutExpired:
+        abort_showing_stacks(listener)
+        pytest.fail('the listener did not finish:\n' + listener.communicate()[0])
+    assert listener.returncode == 0, output
+    counted = json.loads([line for line in output.splitlines() if line.startswith('{')][-1])
+    return counted['arrivals'], counted['start'], counted['end']
 
 
+@pytest.mark.parametrize('middleware', sorted(MIDDLEWARE))
 @pytest.mark.parametrize('round_index', range(ROUNDS))
-def test_states_flow_under_a_gait_and_both_nodes_exit_on_sigint(participant, domain_id,
+def test_states_flow_under_a_gait_and_both_nodes_exit_on_sigint(domain_id, middleware,
                                                                 round_index):
-    sim = start_console_script('sim_node', {}, domain_id)
-    gait = start_console_script('gait_node', {'gait': 'direct'}, domain_id)
+    settings = MIDDLEWARE[middleware]
+    sim = start_console_script('sim_node', {}, domain_id, extra_env=settings)
+    gait = start_console_script('gait_node', {'gait': 'direct'}, domain_id, extra_env=settings)
     outputs = [Output(sim), Output(gait)]
     try:
-        arrivals_and_after, start, end = count_states(participant, WINDOW_S)
+        arrivals_and_after, start, end = count_states(domain_id, WINDOW_S, settings)
     finally:
         interrupted = time.monotonic()
         for process in (sim, gait):
@@ -80,7 +88,7 @@ def test_states_flow_under_a_gait_and_both_nodes_exit_on_sigint(participant, dom
     log = ''.join(output.text() for output in outputs)
     assert statuses == [0, 0], f'exit statuses {statuses}:\n{log}'
     verdict, detail = judge_arrivals(arrivals_and_after, start, end)
-    if verdict == 'known pause':
+    if verdict == 'known pause' and middleware == 'localhost':
         pytest.xfail(detail)
     assert verdict == 'pass', f'{detail}:\n{log}'
 
