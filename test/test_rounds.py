@@ -31,8 +31,9 @@ from ros_helpers import (abort_showing_stacks, kill_showing_stacks, Output,
 
 HERE = Path(__file__).resolve().parent
 UDP_PROFILE = HERE.parent / 'config' / 'fastdds_localhost_udp.xml'
-# Fast DDS 2 (Jazzy) reads the first name, Fast DDS 3 (Kilted) the second.
-PROFILE_VARIABLE = {'jazzy': 'FASTRTPS_DEFAULT_PROFILES_FILE'}
+# Fast DDS 2 (Humble, Jazzy) reads the first name, Fast DDS 3 (Kilted) the second.
+PROFILE_VARIABLE = {'humble': 'FASTRTPS_DEFAULT_PROFILES_FILE',
+                    'jazzy': 'FASTRTPS_DEFAULT_PROFILES_FILE'}
 MIDDLEWARE = {
     'localhost': {},
     'udp': {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SYSTEM_DEFAULT',
