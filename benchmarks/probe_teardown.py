@@ -1,11 +1,15 @@
 """Catch a node that does not exit after SIGTERM: rounds of lock-step sim_node and gait_node
-in their own processes, SIGTERM to both after a random delay; a process still alive
+in their own processes, SIGTERM to both a random delay after both run; a process still alive
 ``--grace`` seconds later has every thread's native stack taken (gdb, where installed) and its
 Python stack (py-spy, where installed), written next to the round's number, then is killed.
+It also counts the processes that the nodes' teardown deadline ended (the line it prints) and
+the exit statuses.
 
-    python probe_teardown.py [--rounds 100] [--delay 1.0:2.0] [--grace 5] [--domain 170]
+    python probe_teardown.py [--rounds 100] [--delay 0.0:1.0] [--grace 5] [--domain 170]
 
-The README's issue notes quote its counts (a teardown hang in rclpy's ``Node.destroy_node``).
+The README's section on stopping quotes its counts: the hang was Fast DDS busy-waiting in
+``DomainParticipant::set_listener`` while deleting the participant during a discovery
+callback (see multileg_ros.ros.teardown).
 """
 
 import argparse
@@ -15,11 +19,17 @@ import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 
 from multileg_ros.cli.processes import parameter_arguments, ros_environment
 
 BIN = Path(sys.executable).parent
+NODES = {'sim_node': {'lock_step': True}, 'gait_node': {'lock_step': True, 'gait': 'direct'}}
+# The line each node logs once it runs (before it, a signal finds the default handlers).
+RUNNING = {'sim_node': b'simulating N=', 'gait_node': b'gait for'}
+# What a node prints when its teardown deadline ends it (multileg_ros.ros.node_main._end).
+CUT_SHORT = 'had not finished deleting the DDS participant'
 
 
 def native_stacks(pid):
@@ -33,30 +43,48 @@ def native_stacks(pid):
     return '\n'.join(report)
 
 
+def wait_until_running(logs, timeout=60.0):
+    """Block until every node has logged that it runs (its log file holds its line)."""
+    deadline = time.monotonic() + timeout
+    waiting = set(logs)
+    while waiting and time.monotonic() < deadline:
+        for name in list(waiting):
+            logs[name].seek(0)
+            if RUNNING[name] in logs[name].read():
+                waiting.discard(name)
+        time.sleep(0.02)
+    if waiting:
+        raise SystemExit(f'{", ".join(sorted(waiting))} did not start within {timeout:g} s')
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--rounds', type=int, default=100)
-    parser.add_argument('--delay', default='1.0:2.0', help='seconds from start to SIGTERM')
+    parser.add_argument('--delay', default='0.0:1.0',
+                        help='seconds from running to SIGTERM')
     parser.add_argument('--grace', type=float, default=5.0, help='seconds allowed to exit')
     parser.add_argument('--domain', type=int, default=170)
     parser.add_argument('--out', default='.', help='where the stacks of a hung process go')
     args = parser.parse_args()
     low, high = (float(v) for v in args.delay.split(':'))
     env = dict(ros_environment(args.domain), PYTHONFAULTHANDLER='1')
-    hung = 0
+    hung = cut_short = failed = 0
+    slowest = 0.0
     for k in range(args.rounds):
+        logs = {name: tempfile.TemporaryFile() for name in NODES}
         nodes = {name: subprocess.Popen(
                      [str(BIN / name)] + parameter_arguments(parameters), env=env,
-                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-                 for name, parameters in (('sim_node', {'lock_step': True}),
-                                          ('gait_node', {'lock_step': True, 'gait': 'direct'}))}
+                     stdout=logs[name], stderr=subprocess.STDOUT)
+                 for name, parameters in NODES.items()}
+        wait_until_running(logs)
         time.sleep(random.uniform(low, high))
+        stopped = time.monotonic()
         for process in nodes.values():
             process.send_signal(signal.SIGTERM)
-        deadline = time.monotonic() + args.grace
+        deadline = stopped + args.grace
         for name, process in nodes.items():
             try:
-                process.wait(max(0.0, deadline - time.monotonic()))
+                status = process.wait(max(0.0, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
                 hung += 1
                 path = Path(args.out) / f'teardown_{k}_{name}.txt'
@@ -65,7 +93,17 @@ def main():
                       f'stacks in {path}', flush=True)
                 process.kill()
                 process.wait()
-    print(f'{hung} process(es) hung in {args.rounds} rounds')
+                continue
+            slowest = max(slowest, time.monotonic() - stopped)
+            logs[name].seek(0)
+            log = logs[name].read().decode(errors='replace')
+            failed += status != 0
+            if CUT_SHORT in log:
+                cut_short += 1
+                print(f'round {k}: {name} exited {status} by the teardown deadline', flush=True)
+    print(f'{args.rounds} rounds: {hung} process(es) still running after {args.grace:g} s, '
+          f'{cut_short} ended by the teardown deadline, {failed} with a non-zero status; '
+          f'the slowest exit came {slowest:.2f} s after SIGTERM')
 
 
 if __name__ == '__main__':

@@ -10,6 +10,7 @@ from multileg_ros.core.dense import accelerations_dense, equation_of_motion_matr
 from multileg_ros.core.gaits import make_gait, wave_array, WaveGait
 from multileg_ros.core.model import ChainParameters
 from multileg_ros.core.simulation import initial_state, simulate, simulate_batch, simulate_many
+from multileg_ros.core.simulator import ChainSimulator
 
 UNUSUAL_BODY = dict(mass=1.3, yaw_inertia=0.2, link_length=0.8, spring_stiffness=1.7,
                     damper_coefficient=0.4, drag_along=0.6, drag_across=7.0)
@@ -44,12 +45,35 @@ def test_compiled_equals_numpy_and_dense(n_links, body):
                                    atol=max(1e-12, dense_rounding) * scale)
 
 
-def test_kernel_wave_is_the_gaits_wave():
+def test_the_wave_is_the_papers_travelling_wave():
+    """f_i(t) = a sin(2 pi t / T + i lag) + b, i = 1 (head) ... N, written here with numpy."""
     gait = WaveGait(0.7, 1.3, 4.5, -0.9)
+    times = np.array([0.0, 1.234, 599.99])
+    link = np.arange(1, 13)
+    expected = 0.7 * np.sin(2 * np.pi * times[:, None] / 4.5 + link * -0.9) + 1.3
+    np.testing.assert_allclose(gait.forces(times, 12), expected, rtol=0, atol=1e-13)
     out = np.empty(12)
-    for t in (0.0, 1.234, 599.99):
-        kernel.wave_forces_into(wave_array([gait])[0], t, out)
-        np.testing.assert_array_equal(out, gait.forces(t, 12))
+    kernel.wave_forces_into(wave_array([gait])[0], 1.234, out)
+    np.testing.assert_array_equal(out, gait.forces(1.234, 12))
+    assert gait.forces(2.0, 12).shape == (12,) and gait.forces(times[:2], 5).shape == (2, 5)
+
+
+@pytest.mark.parametrize('hold_interval', [0.01, 0.05])
+def test_the_recorded_forces_are_those_that_drove_the_body(hold_interval):
+    """An RK4 run records the force of each step; stepping a body command by command with
+    those records (as sim_node does) gives the same states, bit for bit.  Held over five
+    steps, the record changes only at the hold instants."""
+    params = ChainParameters(n_links=6)
+    run = simulate(params, make_gait('direct'), 2.0, method='rk4', step=0.01,
+                   output_interval=0.01, hold_interval=hold_interval, perturbation=1e-3)
+    stepper = ChainSimulator(params, 0.01, perturbation=1e-3)
+    for k in range(len(run.time) - 1):
+        stepper.set_forces(run.forces[k])
+        stepper.advance(1)
+        np.testing.assert_array_equal(stepper.q, run.q[k + 1])
+    every = round(hold_interval / 0.01)
+    changes = np.flatnonzero(np.any(np.diff(run.forces, axis=0) != 0.0, axis=1)) + 1
+    np.testing.assert_array_equal(changes, np.arange(every, len(run.time), every))
 
 
 def test_first_non_finite_names_the_entry():

@@ -1,6 +1,10 @@
 """Every node exits 0 on SIGINT and SIGTERM whatever callback is running, logging nothing above
 INFO; the recorder's bag stays whole.  Many rounds, signals at random moments of busy runs.
 
+One warning is the middleware's, not the node's, and is allowed: the line of a process that
+the teardown deadline ended while Fast DDS was still deleting its participant (see
+``multileg_ros.ros.teardown``; the process still exits 0 in time).
+
 Each round first waits for what it assumes (states arriving, a first message recorded); only
 then does its random delay start.
 """
@@ -19,6 +23,13 @@ ROUNDS = 6
 ABOVE_INFO = re.compile(r'\[(WARN|ERROR|FATAL)\]|Traceback|terminate called|Aborted|'
                         r'KeyboardInterrupt|error_already_set')
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
+MIDDLEWARE_DEADLINE = 'had not finished deleting the DDS participant'
+
+
+def above_info(text):
+    """The lines logged above INFO, but for the teardown deadline's."""
+    return [line for line in text.splitlines()
+            if ABOVE_INFO.search(line) and MIDDLEWARE_DEADLINE not in line]
 
 
 def interrupt_and_check(processes, signal_number, outputs):
@@ -32,7 +43,7 @@ def interrupt_and_check(processes, signal_number, outputs):
                         + kill_showing_stacks(process, output))
         text = output.text()
         assert status == 0, f'exit {status} on {signal.Signals(signal_number).name}:\n{text}'
-        bad = [line for line in text.splitlines() if ABOVE_INFO.search(line)]
+        bad = above_info(text)
         assert not bad, f'on {signal.Signals(signal_number).name}: {bad}'
 
 
@@ -142,5 +153,5 @@ def test_a_second_signal_during_shutdown_keeps_the_clean_exit(domain_id, tmp_pat
     status = process.wait(15.0)
     text = outputs[target].text()
     assert status == 0, f'exit {status}:\n{text}'
-    assert not [line for line in text.splitlines() if ABOVE_INFO.search(line)], text
+    assert not above_info(text), text
     interrupt_and_check([(sim, recorder)[other]], signal.SIGINT, [outputs[other]])

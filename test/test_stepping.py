@@ -172,3 +172,19 @@ def test_steps_per_period(rate, step, expected):
 def test_a_rate_that_does_not_divide_the_step_rate_is_refused_by_name():
     with pytest.raises(ValueError, match='marker_rate 7 Hz does not divide'):
         RunSchedule(simulator(0.01), 10.0, marker_rate=7.0)
+
+
+def test_a_timeout_changed_mid_run_moves_the_next_timeout_and_a_command_resumes():
+    sim = simulator(0.01)
+    schedule = RunSchedule(sim, 100.0, command_timeout=1.0)
+    schedule.start()
+    assert schedule.take_command(np.ones(6)) == Event.NONE
+    assert not any(Event.FORCES_TIMED_OUT in due for due in schedule.steps(10))
+    schedule.command_timeout = 0.2  # the command came at step 0: over 0.2 s at step 21
+    timed_out = [due.step_index for due in schedule.steps(50)
+                 if Event.FORCES_TIMED_OUT in due]
+    assert timed_out == [21] and not sim.forces.any()
+    assert schedule.take_command(np.ones(6)) == Event.RESUMED
+    timed_out = [due.step_index for due in schedule.steps(50)
+                 if Event.FORCES_TIMED_OUT in due]
+    assert timed_out == [60 + 21] and sim.step_index == 110

@@ -10,9 +10,11 @@ import math
 
 import numpy as np
 
+from multileg_ros.core import kernel
 from multileg_ros.core.model import finite_float
 
-__all__ = ['GAIT_NAMES', 'MAX_FORCE', 'WaveGait', 'make_gait', 'signed_lag', 'wave_array']
+__all__ = ['GAIT_NAMES', 'MAX_FORCE', 'WaveGait', 'make_gait', 'sampled_forces', 'signed_lag',
+           'wave_array']
 
 GAIT_NAMES = ('constant', 'direct', 'retrograde')
 
@@ -36,6 +38,28 @@ def wave_array(gait_list):
     """
     return np.array([(g.amplitude, g.offset, g.period, g.phase_lag) for g in gait_list],
                     dtype=float).reshape(-1, 4)
+
+
+def sampled_forces(gait_list, times, n_links, hold=0.0):
+    """The forces of each gait at each of ``times``, held over ``hold`` as the integrators
+    hold them, computed by the compiled kernel's wave (the one the bodies are driven by).
+
+    Parameters
+    ----------
+    gait_list : sequence of WaveGait
+    times : array_like, shape (S,)
+    n_links : int
+    hold : float
+        Zero-order hold interval (:func:`multileg_ros.core.kernel.held_time`); 0: none.
+
+    Returns
+    -------
+    numpy.ndarray, shape (S, B, n_links)
+    """
+    times = np.ascontiguousarray(times, dtype=float).reshape(-1)
+    out = np.empty((times.size, len(gait_list), n_links))
+    kernel.wave_samples_into(wave_array(gait_list), times, float(hold), out)
+    return out
 
 
 @dataclass(frozen=True)
@@ -72,7 +96,8 @@ class WaveGait:
             raise ValueError(f'period must be positive, got {self.period}')
 
     def forces(self, time, n_links):
-        """Force on each link along its axis at ``time``.
+        """Force on each link along its axis at ``time``, from the kernel's wave
+        (:func:`sampled_forces`).
 
         Parameters
         ----------
@@ -83,10 +108,9 @@ class WaveGait:
         -------
         numpy.ndarray, shape (..., n_links)
         """
-        # The same arithmetic, in the same order, as the compiled kernel's wave.
-        phase = 2.0 * math.pi * np.asarray(time, dtype=float)[..., None] / self.period
-        return (self.amplitude * np.sin(phase + np.arange(1, n_links + 1) * self.phase_lag)
-                + self.offset)
+        times = np.asarray(time, dtype=float)
+        return sampled_forces([self], times.reshape(-1), n_links)[:, 0].reshape(
+            times.shape + (n_links,))
 
     @property
     def peak_force(self):

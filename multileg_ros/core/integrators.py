@@ -25,8 +25,8 @@ import math
 import numba
 import numpy as np
 
-from multileg_ros.core.kernel import (first_non_finite, new_workspace, state_derivative,
-                                      wave_forces_into)
+from multileg_ros.core.kernel import (first_non_finite, held_time, new_workspace,
+                                      state_derivative, wave_forces_into)
 from multileg_ros.core.model import coordinate_name
 
 __all__ = ['rk4_step', 'rk4_advance', 'rk4_batch', 'dopri_batch', 'BatchOutcome', 'STATUS',
@@ -137,7 +137,6 @@ def rk4_advance(state, forces, step, n_steps, physical, work, stages, spare):
 def _rk4_body(state0, wave, physical, hold, step, steps_per_sample, out):
     """One body of :func:`rk4_batch`; returns ``(status, evaluations, failed time, first
     non-finite coordinate)``."""
-    hold_steps = int(math.floor(hold / step + 0.5)) if hold > 0.0 else 0
     n_links = state0.shape[0] // 2 - 2
     work = new_workspace(n_links)
     stages = np.empty((5, state0.shape[0]))
@@ -149,9 +148,8 @@ def _rk4_body(state0, wave, physical, hold, step, steps_per_sample, out):
     for sample in range(1, out.shape[0]):
         for _ in range(steps_per_sample):
             t = step_index * step
-            if hold_steps > 0:
-                wave_forces_into(wave, (step_index // hold_steps) * hold_steps * step,
-                                 forces[0])
+            if hold > 0.0:
+                wave_forces_into(wave, held_time(t, hold), forces[0])
                 rk4_step(state, forces[0], forces[0], forces[0], step, physical, work,
                          stages, spare)
             else:
@@ -231,9 +229,7 @@ ERROR_EXPONENT = -1.0 / 5.0
 @jit
 def _forced_derivative(t, y, wave, hold, physical, work, forces, out):
     """``dy/dt`` at time ``t`` under the wave, held over ``hold`` when ``hold > 0``."""
-    if hold > 0.0:
-        t = math.floor(t / hold + 1e-9) * hold
-    wave_forces_into(wave, t, forces)
+    wave_forces_into(wave, held_time(t, hold), forces)
     state_derivative(y, forces, physical, work, out)
 
 

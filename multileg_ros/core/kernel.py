@@ -26,8 +26,8 @@ import numba
 import numpy as np
 
 __all__ = ['PHYSICAL_FIELDS', 'WORK_COLUMNS', 'physical_array', 'new_workspace',
-           'chain_accelerations', 'state_derivative', 'wave_forces_into', 'accelerations',
-           'first_non_finite']
+           'chain_accelerations', 'state_derivative', 'wave_forces_into', 'held_time',
+           'wave_samples_into', 'accelerations', 'first_non_finite']
 
 #: Order of the physical parameters in the array the kernel takes.
 PHYSICAL_FIELDS = ('mass', 'yaw_inertia', 'link_length', 'spring_stiffness',
@@ -282,6 +282,34 @@ def wave_forces_into(wave, time, out):
     phase = 2.0 * math.pi * time / period
     for i in range(out.shape[0]):
         out[i] = amplitude * math.sin(phase + (i + 1) * lag) + offset
+
+
+@jit
+def held_time(time, hold):
+    """The zero-order hold: the last sampling instant ``k * hold`` at or before ``time``
+    (``hold`` 0: ``time`` itself, the wave followed continuously)."""
+    if hold > 0.0:
+        return math.floor(time / hold + 1e-9) * hold
+    return time
+
+
+@jit
+def wave_samples_into(waves, times, hold, out):
+    """The forces of each wave at each of ``times``, held over ``hold`` as the integrators
+    hold them: ``out[s, b]`` is wave ``b`` at ``times[s]``.
+
+    Parameters
+    ----------
+    waves : ndarray, shape (B, 4)
+        ``[a, b, T, lag]`` per wave (:func:`wave_forces_into`).
+    times : ndarray, shape (S,)
+    hold : float
+        As for :func:`held_time`.
+    out : ndarray, shape (S, B, N)
+    """
+    for body in range(waves.shape[0]):
+        for sample in range(times.shape[0]):
+            wave_forces_into(waves[body], held_time(times[sample], hold), out[sample, body])
 
 
 @jit

@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from multileg_ros.core import integrators, model
-from multileg_ros.core.gaits import wave_array
+from multileg_ros.core.gaits import sampled_forces, wave_array
 from multileg_ros.core.runs import SimulationResult
 
 __all__ = ['initial_state', 'perturb_joint_angles', 'split_state', 'simulate', 'simulate_many',
@@ -151,12 +151,6 @@ def integrate_waves(params, gait_list, states0, time, method='RK45', rtol=1e-3, 
     return (out, outcome) if with_outcome else out
 
 
-def _held_forces(gait, time, n_links, hold_interval):
-    if hold_interval is not None:
-        time = np.floor(np.asarray(time) / hold_interval + 1e-9) * hold_interval
-    return gait.forces(time, n_links)
-
-
 def simulate(params, gait, t_end, method='RK45', rtol=1e-3, atol=1e-6, step=0.01,
              output_interval=0.05, initial_angle=PAPER_INITIAL_ANGLE, perturbation=0.0,
              seed=0, hold_interval=None, state0=None):
@@ -196,9 +190,8 @@ def simulate(params, gait, t_end, method='RK45', rtol=1e-3, atol=1e-6, step=0.01
                 'evaluations': int(outcome.evaluations[0])}
     settings.update({'rtol': rtol, 'atol': atol} if method == 'RK45' else {'step': step})
     q, qd = split_state(states, params)
-    return SimulationResult(time, q, qd,
-                            _held_forces(gait, time, params.n_links, hold_interval), params,
-                            gait.name, settings)
+    forces = sampled_forces([gait], time, params.n_links, hold_interval or 0.0)[:, 0]
+    return SimulationResult(time, q, qd, forces, params, gait.name, settings)
 
 
 def simulate_many(params, gait_list, t_end, rtol=1e-3, atol=1e-6, output_interval=0.05,
@@ -220,11 +213,12 @@ def simulate_many(params, gait_list, t_end, rtol=1e-3, atol=1e-6, output_interva
                              'RK45', rtol, atol)
     settings = {'method': 'RK45', 'rtol': rtol, 'atol': atol, 'initial_angle': initial_angle,
                 'perturbation': perturbation, 'seed': seed, 'hold_interval': None}
+    forces = sampled_forces(gait_list, time, params.n_links)
     results = []
     for body, gait in enumerate(gait_list):
         q, qd = split_state(states[:, body], params)
-        results.append(SimulationResult(time, q, qd, gait.forces(time, params.n_links), params,
-                                        gait.name, dict(settings)))
+        results.append(SimulationResult(time, q, qd, forces[:, body], params, gait.name,
+                                        dict(settings)))
     return results
 
 
@@ -283,6 +277,6 @@ def simulate_batch(params, gait_list, t_end, step=0.01, output_interval=0.05, st
     time = sample_times(t_end, output_interval)
     states = integrate_waves(params, gait_list, states0, time, 'rk4', step=step)
     q, qd = split_state(states, params)
-    forces = np.stack([gait.forces(time, params.n_links) for gait in gait_list], axis=1)
+    forces = sampled_forces(gait_list, time, params.n_links)
     return BatchResult(time, model.joint_angles(q), model.head_speed(qd),
                        model.power_balance(q, qd, forces, params)['forcing'], states[-1])

@@ -37,6 +37,9 @@ def validate_forces(values, n_links, max_force=math.inf):
     forces = np.asarray(values, dtype=float).reshape(-1)
     if forces.size != n_links:
         raise ValueError(f'expected {n_links} forces, got {forces.size}')
+    largest = np.abs(forces).max() if n_links else 0.0
+    if math.isfinite(largest) and largest <= max_force:
+        return forces
     bad = np.flatnonzero(~np.isfinite(forces))
     if bad.size:
         raise ValueError(f'force {bad[0] + 1} of {n_links} is {forces[bad[0]]}')
@@ -98,7 +101,11 @@ class ChainSimulator:
 
     def set_forces(self, values, max_force=math.inf):
         """Hold a new force command (validated, see :func:`validate_forces`)."""
-        self.forces = validate_forces(values, self.params.n_links, max_force)
+        self.hold_forces(validate_forces(values, self.params.n_links, max_force))
+
+    def hold_forces(self, forces):
+        """Hold ``forces``, a command that :func:`validate_forces` has passed."""
+        self.forces = forces
 
     def zero_forces(self):
         self.forces = np.zeros(self.params.n_links)

@@ -10,7 +10,6 @@ events into messages and log lines.  Against the wall clock it paces a real-time
 slices as fast as possible, and re-asks a lost lock-step command.
 """
 
-from dataclasses import dataclass
 import enum
 import math
 import time
@@ -52,16 +51,40 @@ class Event(enum.Flag):
     RESUMED = enum.auto()
 
 
-@dataclass(frozen=True)
 class Due:
-    """Events that fell due at step ``step_index`` (``steps_behind``: with ``FELL_BEHIND``)."""
+    """Events that fell due at step ``step_index`` (``steps_behind``: with ``FELL_BEHIND``).
 
-    step_index: int
-    events: Event
-    steps_behind: int = 0
+    ``event in due`` tests one event.  The events are kept as their integer bits: a test of
+    an ``enum.Flag`` costs about 1 us in Python, and a node asks nine of them per state.
+    """
+
+    __slots__ = ('step_index', 'bits', 'steps_behind')
+
+    def __init__(self, step_index, events, steps_behind=0):
+        self.step_index = step_index
+        self.bits = events if isinstance(events, int) else events._value_
+        self.steps_behind = steps_behind
+
+    @property
+    def events(self):
+        return Event(self.bits)
 
     def __contains__(self, event):
-        return event in self.events
+        return self.bits & event._value_ != 0
+
+    def __eq__(self, other):
+        return (isinstance(other, Due) and (self.step_index, self.bits, self.steps_behind)
+                == (other.step_index, other.bits, other.steps_behind))
+
+    def __repr__(self):
+        return (f'Due(step_index={self.step_index}, events={self.events!r}, '
+                f'steps_behind={self.steps_behind})')
+
+
+# The events that the stepping itself finds due, as plain integer bits.
+_COMMAND_DUE, _STATE, _MARKERS, _PROGRESS, _END, _FINISHED = (
+    event._value_ for event in (Event.COMMAND_DUE, Event.STATE, Event.MARKERS, Event.PROGRESS,
+                                Event.END, Event.FINISHED))
 
 
 def steps_per(rate, step):
@@ -119,7 +142,7 @@ class RunSchedule:
         self.publish_every = steps_per(publish_rate, step)
         self.marker_every = steps_per(marker_rate, step) if marker_rate > 0.0 else None
         self.duration_steps = math.ceil(duration / step - 1e-9) if duration > 0.0 else None
-        self.command_timeout = command_timeout
+        self._command_timeout = command_timeout
         self.real_time_factor = real_time_factor
         self.lock_step = lock_step
         self.steps_per_command = steps_per_command
@@ -134,11 +157,22 @@ class RunSchedule:
         self.final_command_pending = False
         self.last_command_step = None
         self.command_timed_out = False
+        self.timeout_step = None
         self.awaited_step = None
         self.next_progress = 1
         self.anchor()
 
     # -- state of the run --------------------------------------------------------------------
+    @property
+    def command_timeout(self):
+        """Simulated seconds a command is held before the forces fall back to zero."""
+        return self._command_timeout
+
+    @command_timeout.setter
+    def command_timeout(self, seconds):
+        self._command_timeout = seconds
+        self.timeout_step = self._timeout_step()
+
     @property
     def running(self):
         """Started, neither paused nor finished, and the state finite."""
@@ -175,7 +209,9 @@ class RunSchedule:
         return False
 
     def take_command(self, forces):
-        """Hold ``forces`` from the current step on.
+        """Hold ``forces`` from the current step on: a float array of one force per link,
+        checked (:func:`~multileg_ros.core.simulator.validate_forces`, as the node's
+        conversion of a command gives it).
 
         Returns
         -------
@@ -183,15 +219,15 @@ class RunSchedule:
             ``FINISHED`` when this was the final command of a lock-step run, ``RESUMED`` when
             the held command had timed out, else ``NONE``.
         """
-        self.sim.set_forces(forces)
+        self.sim.hold_forces(forces)
         self.last_command_step = self.sim.step_index
+        resumed = self.command_timed_out
+        self.command_timed_out = False
+        self.timeout_step = self._timeout_step()
         if self.final_command_pending:
             self._finish()
             return Event.FINISHED
-        if self.command_timed_out:
-            self.command_timed_out = False
-            return Event.RESUMED
-        return Event.NONE
+        return Event.RESUMED if resumed else Event.NONE
 
     def _finish(self):
         self.finished = True
@@ -216,9 +252,9 @@ class RunSchedule:
             if not sim.advance(stop - sim.step_index):
                 yield Due(sim.step_index, Event.FAILED)
                 return
-            events = self._events_reached(target)
-            if events:
-                yield Due(sim.step_index, events)
+            bits = self._events_reached(target)
+            if bits:
+                yield Due(sim.step_index, bits)
 
     def command_steps(self):
         """Lock-step: the steps of one command, from the current step (nothing unless
@@ -269,25 +305,27 @@ class RunSchedule:
     # -- instants ----------------------------------------------------------------------------
     def _timeout_step(self):
         """The first step index whose step runs without a fresh command for longer than
-        ``command_timeout``, or ``None``."""
+        ``command_timeout``, or ``None`` (kept in :attr:`timeout_step` when a command is
+        taken, times out or the timeout changes)."""
         if self.last_command_step is None or self.command_timed_out:
             return None
-        if not math.isfinite(self.command_timeout):
+        timeout = self._command_timeout
+        if not math.isfinite(timeout):
             return None
         step, last = self.sim.step_size, self.last_command_step
-        index = last + int(self.command_timeout / step)
-        while (index - last) * step <= self.command_timeout:
+        index = last + int(timeout / step)
+        while (index - last) * step <= timeout:
             index += 1
-        while index - 1 > last and (index - 1 - last) * step > self.command_timeout:
+        while index - 1 > last and (index - 1 - last) * step > timeout:
             index -= 1
         return index
 
     def _forces_time_out(self):
-        timeout_step = self._timeout_step()
-        if timeout_step is None or self.sim.step_index < timeout_step:
+        if self.timeout_step is None or self.sim.step_index < self.timeout_step:
             return False
         self.sim.zero_forces()
         self.command_timed_out = True
+        self.timeout_step = None
         return True
 
     def _next_instant(self):
@@ -297,32 +335,32 @@ class RunSchedule:
         if self.duration_steps is not None:
             instants.append(max(index + 1, self.duration_steps))
             instants.append(max(index + 1, -(-self.next_progress * self.duration_steps // 10)))
-        timeout_step = self._timeout_step()
-        if timeout_step is not None:
-            instants.append(max(index + 1, timeout_step))
+        if self.timeout_step is not None:
+            instants.append(max(index + 1, self.timeout_step))
         return min(instants)
 
     def _events_reached(self, target):
+        """The bits of the events that fall due at the current step (0: none)."""
         index = self.sim.step_index
-        events = Event.NONE
+        bits = 0
         reached_end = self.duration_steps is not None and index >= self.duration_steps
         if self.lock_step and (index == target or reached_end) and self.ask_for_command():
-            events |= Event.COMMAND_DUE
+            bits |= _COMMAND_DUE
         if index % self.publish_every == 0 or reached_end:
-            events |= Event.STATE
+            bits |= _STATE
             if self.marker_every and index % self.marker_every == 0:
-                events |= Event.MARKERS
+                bits |= _MARKERS
         if self.duration_steps is not None:
             if 10 * index >= self.next_progress * self.duration_steps:
-                events |= Event.PROGRESS
+                bits |= _PROGRESS
                 self.next_progress += 1
             if reached_end:
-                events |= Event.END
+                bits |= _END
                 if self.lock_step:
                     # Stay for the command of the final time, so that the applied forces
                     # cover every published state.
                     self.final_command_pending = True
                 else:
                     self._finish()
-                    events |= Event.FINISHED
-        return events
+                    bits |= _FINISHED
+        return bits

@@ -140,9 +140,8 @@ class BagRecorder(Node):
             for message in take_held(subscription, DEPTH):
                 subscription.callback(message)
 
-    def destroy_node(self):
-        """Write what was received, unsubscribe, then close the bag (metadata written)
-        before the node goes.
+    def finish(self):
+        """Write what was received, unsubscribe, then close the bag (metadata written); once.
 
         Readers that stay matched while the bag is being closed stop taking messages, which
         held up the publishers of a fast sim_node for a few hundred milliseconds.
@@ -157,6 +156,10 @@ class BagRecorder(Node):
             summary = ', '.join(f'{topic}: {n}' for topic, n in self.counts.items())
             # The context may be shut down already (Ctrl-C): no rosout, plain stderr.
             print(f'[bag_recorder] closed {self.path} ({summary})', file=sys.stderr, flush=True)
+
+    def destroy_node(self):
+        """:meth:`finish`, then destroy the node."""
+        self.finish()
         return super().destroy_node()
 
 

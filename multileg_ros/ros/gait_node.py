@@ -69,6 +69,9 @@ class GaitNode(Node):
                                          self._on_parameters_set)
         self.n_links = values['n_links']
         self.gait = gait_from_values(values)
+        # The compiled wave is loaded (on a first start, compiled) now rather than in the first
+        # answer, which a lock-step sim_node would otherwise ask for again.
+        self.gait.forces(0.0, self.n_links)
         self.publisher = publisher_without_event_handlers(self, Float64MultiArray, 'link_forces',
                                                           COMMAND_QOS)
         self.command_msg = Float64MultiArray()

@@ -12,6 +12,11 @@ from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
+from multileg_ros.ros.teardown import arm_exit_deadline
+
+# Wall seconds the middleware gets to tear a process's nodes down once their outputs are
+# finished (a normal teardown takes 0.1-0.4 s).
+TEARDOWN_LIMIT_WALL = 3.0
 # Timers that pace work in wall time, whatever use_sim_time says.
 STEADY_CLOCK = Clock(clock_type=ClockType.STEADY_TIME)
 
@@ -134,7 +139,9 @@ def run_nodes(node_classes, args=None, until=None):
     """Run nodes in this process on one executor until SIGINT, SIGTERM or ``until(nodes)``.
 
     A node that cannot start (bad parameters, missing configuration) is reported in one line
-    on stderr with exit status 2; a normal end, SIGINT and SIGTERM give 0.
+    on stderr with exit status 2; a normal end, SIGINT and SIGTERM give 0.  This is a
+    process's main: once its nodes' outputs are finished, the process exits within
+    :data:`TEARDOWN_LIMIT_WALL` seconds, whatever the middleware does (see :func:`_end`).
     """
     with StopRequest() as stop:
         # rclpy.init() is a context manager from Kilted on; on Humble and Jazzy it returns None.
@@ -155,8 +162,7 @@ def _spin(node_classes, until, stop):
     except START_ERRORS as error:
         name = getattr(node_class, 'NODE_NAME', node_class.__name__)
         print(f'{name}: error: {error}', file=sys.stderr)
-        for node in nodes:
-            node.destroy_node()
+        _end(nodes, 2)
         return 2
     executor = make_executor()
     for node in nodes:
@@ -164,6 +170,7 @@ def _spin(node_classes, until, stop):
     # What start-up made lives until the end: out of the cyclic collector's sight, so that
     # its full passes stay short while the nodes publish at high rates.
     gc.freeze()
+    status = 1  # should the loop raise
     try:
         while not stop.requested and not (until is not None and until(nodes)):
             executor.spin_once(timeout_sec=0.1)
@@ -171,9 +178,31 @@ def _spin(node_classes, until, stop):
             for node in nodes:
                 if hasattr(node, 'drain'):
                     node.drain()
+        status = 0
     finally:
         for node in nodes:
             executor.remove_node(node)
-            node.destroy_node()
+        _end(nodes, status)
         executor.shutdown()
     return 0
+
+
+def _end(nodes, status):
+    """Let each node finish its outputs, then destroy the nodes within a deadline.
+
+    A node may define ``finish()`` for work that must complete before it goes (the bag
+    recorder closes its bag there).  What follows is the middleware's: should it still run
+    :data:`TEARDOWN_LIMIT_WALL` seconds later, the process exits with ``status`` and says
+    why (:mod:`multileg_ros.ros.teardown`).
+    """
+    for node in nodes:
+        if hasattr(node, 'finish'):
+            node.finish()
+    names = ', '.join(node.get_name() for node in nodes) or 'node'
+    arm_exit_deadline(
+        TEARDOWN_LIMIT_WALL, status,
+        f'[WARN] [{names}]: the middleware had not finished deleting the DDS participant '
+        f'{TEARDOWN_LIMIT_WALL:g} s after the run ended (a known Fast DDS wait while a '
+        f'discovery callback runs); the outputs are complete; exiting with status {status}')
+    for node in nodes:
+        node.destroy_node()
