@@ -303,15 +303,16 @@ def test_lock_step_recording_holds_every_message_with_its_qos(tmp_path, domain_i
     assert (sim.returncode, gait_status, recorder_status) == (0, 0, 0), sim_output
     summary = re.search(r'published joint_states, head_pose, head_twist (\d+) each, '
                         r'applied_forces (\d+), /clock (\d+); link_forces taken (\d+), '
-                        r'rejected (\d+)', sim_output)
+                        r'rejected (\d+); ticks asked again \d+, answers to an earlier tick '
+                        r'ignored (\d+)', sim_output)
     assert summary, sim_output
-    states, applied, ticks, taken, rejected = map(int, summary.groups())
+    states, applied, ticks, taken, rejected, stale = map(int, summary.groups())
     assert states == 2001 and rejected == 0
     with Reader(bag) as reader:
         counts = {c.topic.lstrip('/'): c.msgcount for c in reader.connections}
         offered = {c.topic.lstrip('/'): c.ext.offered_qos_profiles for c in reader.connections}
     assert counts == {'joint_states': states, 'head_pose': states, 'head_twist': states,
-                      'applied_forces': applied, 'clock': ticks, 'link_forces': taken}
+                      'applied_forces': applied, 'clock': ticks, 'link_forces': taken + stale}
     for topic, qos in [('joint_states', STATE_QOS), ('applied_forces', STATE_QOS),
                        ('clock', CLOCK_QOS), ('link_forces', COMMAND_QOS)]:
         [profile] = offered[topic]

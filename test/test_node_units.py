@@ -167,3 +167,39 @@ def test_conversions_round_trip():
     assert list(joints.position) == [0.1] and list(joints.effort) == [0.3]
     markers = conversions.body_markers_msg(0, np.zeros((11, 2)))
     assert len(markers.markers[0].points) == 11
+
+
+def test_lock_step_ignores_a_second_answer_to_an_earlier_tick(context):
+    """A tick asked for again is answered twice; the late second answer must not drive the
+    next step.  A command that names no tick (a user's own controller) is taken as before."""
+    from multileg_ros.core.gaits import make_gait
+    node = SimNode(context=context, parameter_overrides=[
+        Parameter('lock_step', value=True), Parameter('perturbation', value=0.0)])
+    gait = make_gait('direct')
+
+    def answer(time_ns):
+        forces = gait.forces(time_ns * 1e-9, 10)
+        node._on_command(serialize_message(conversions.forces_msg(forces, answers_ns=time_ns)))
+
+    try:
+        node.timer.cancel()
+        answer(0)
+        assert node.sim.step_index == 1
+        answer(0)
+        assert node.sim.step_index == 1 and node.stale_answers == 1
+        np.testing.assert_array_equal(node.sim.forces, gait.forces(0.0, 10))
+        answer(10_000_000)
+        assert node.sim.step_index == 2 and node.stale_answers == 1
+        np.testing.assert_array_equal(node.sim.forces, gait.forces(0.01, 10))
+        node._on_command(serialize_message(conversions.forces_msg(np.full(10, 0.5))))
+        assert node.sim.step_index == 3 and node.accepted_commands == 3
+    finally:
+        node.destroy_node()
+
+
+def test_a_lock_step_answer_names_its_tick():
+    msg = conversions.forces_msg(np.ones(10), answers_ns=1_230_000_000)
+    assert conversions.answered_time_ns(msg) == 1_230_000_000
+    assert msg.layout.dim[0].label == 'links@1230000000' and msg.layout.dim[0].size == 10
+    assert conversions.answered_time_ns(conversions.forces_msg(np.ones(10), msg)) is None
+    assert msg.layout.dim[0].label == 'links'

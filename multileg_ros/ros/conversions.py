@@ -24,9 +24,12 @@ from multileg_ros.ros.stamps import planar_quaternion, split_time_ns, time_ns_of
 
 __all__ = ['WORLD_FRAME', 'float_array', 'time_msg', 'time_ns_of', 'clock_msg',
            'joint_state_msg', 'head_pose_msg', 'yaw_of', 'head_twist_msg', 'forces_msg',
-           'forces_from_msg', 'forces_from_serialized', 'body_markers_msg']
+           'forces_from_msg', 'answered_time_ns', 'command_from_serialized',
+           'body_markers_msg']
 
 WORLD_FRAME = 'odom'
+# The label of a link_forces command's one dimension.
+LINKS_LABEL = 'links'
 
 
 def float_array(values):
@@ -86,14 +89,32 @@ def head_twist_msg(time_ns, vx, vy, yaw_rate, frame_id=WORLD_FRAME, msg=None):
     return msg
 
 
-def forces_msg(forces, msg=None):
-    """``std_msgs/Float64MultiArray`` of one force per link, head first."""
+def forces_msg(forces, msg=None, answers_ns=None):
+    """``std_msgs/Float64MultiArray`` of one force per link, head first.
+
+    ``answers_ns``: in lock-step, the /clock time [ns] the command answers, written into the
+    dimension's label as ``links@<ns>`` (:func:`answered_time_ns`), so that sim_node can tell
+    a late second answer to an earlier tick from the answer it waits for.
+    """
     msg = Float64MultiArray() if msg is None else msg
+    label = LINKS_LABEL if answers_ns is None else f'{LINKS_LABEL}@{answers_ns}'
     if not msg.layout.dim or msg.layout.dim[0].size != len(forces):
-        msg.layout.dim = [MultiArrayDimension(label='links', size=len(forces),
+        msg.layout.dim = [MultiArrayDimension(label=label, size=len(forces),
                                               stride=len(forces))]
+    else:
+        msg.layout.dim[0].label = label
     msg.data = float_array(forces)
     return msg
+
+
+def answered_time_ns(msg):
+    """The /clock time [ns] a ``link_forces`` command answers (:func:`forces_msg`), or
+    ``None`` for a command that names none."""
+    if msg.layout.dim:
+        _, at, time_ns = msg.layout.dim[0].label.partition('@')
+        if at and time_ns.isdigit():
+            return int(time_ns)
+    return None
 
 
 def forces_from_msg(msg, n_links, max_force=math.inf):
@@ -102,8 +123,9 @@ def forces_from_msg(msg, n_links, max_force=math.inf):
     return validate_forces(msg.data, n_links, max_force)
 
 
-def forces_from_serialized(raw, n_links, max_force=math.inf):
-    """Forces of a serialized ``link_forces`` command (a ``raw=True`` subscription's bytes).
+def command_from_serialized(raw, n_links, max_force=math.inf):
+    """The forces of a serialized ``link_forces`` command (a ``raw=True`` subscription's
+    bytes) and the /clock time it answers (:func:`answered_time_ns`).
 
     Raises
     ------
@@ -116,7 +138,7 @@ def forces_from_serialized(raw, n_links, max_force=math.inf):
         msg = deserialize_message(raw, Float64MultiArray)
     except Exception as error:  # rmw raises its own kinds on malformed CDR
         raise ValueError(f'not a Float64MultiArray ({str(error).split(",")[0]})') from None
-    return forces_from_msg(msg, n_links, max_force)
+    return forces_from_msg(msg, n_links, max_force), answered_time_ns(msg)
 
 
 def body_markers_msg(time_ns, endpoints, frame_id=WORLD_FRAME, width=0.1):

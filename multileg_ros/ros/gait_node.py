@@ -96,9 +96,12 @@ class GaitNode(Node):
             self.gait = gait_from_values(values)
             self.get_logger().info(f'switched to the {self.gait.name} gait')
 
-    def publish_at(self, time_ns):
+    def publish_at(self, time_ns, answers=False):
+        """Publish the command for ``time_ns``; ``answers``: naming it as the answer to the
+        lock-step tick of that time."""
         forces = self.gait.forces(time_ns * 1e-9, self.n_links)
-        self.publisher.publish(conversions.forces_msg(forces, self.command_msg))
+        self.publisher.publish(conversions.forces_msg(
+            forces, self.command_msg, answers_ns=time_ns if answers else None))
         self.published += 1
 
     def _check_clock(self):
@@ -123,7 +126,7 @@ class GaitNode(Node):
         if self.pending_clock_ns is None or self.publisher.get_subscription_count() == 0:
             return
         time_ns, self.pending_clock_ns = self.pending_clock_ns, None
-        self.publish_at(time_ns)
+        self.publish_at(time_ns, answers=True)
 
 
 def main(args=None):

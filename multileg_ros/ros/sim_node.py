@@ -160,6 +160,7 @@ class SimNode(Node):
 
         self.rejected_commands = 0
         self.accepted_commands = 0
+        self.stale_answers = 0
         self.link_names = link_names(params.n_links)
         self.published_states = 0
         self.published_applied = 0
@@ -271,7 +272,8 @@ class SimNode(Node):
             f'published joint_states, head_pose, head_twist {self.published_states} each, '
             f'applied_forces {self.published_applied}{clock}; link_forces taken '
             f'{self.accepted_commands}, rejected {self.rejected_commands}'
-            + (f'; ticks asked again {self.schedule.asked_again}' if self.lock_step else ''))
+            + (f'; ticks asked again {self.schedule.asked_again}, answers to an earlier tick '
+               f'ignored {self.stale_answers}' if self.lock_step else ''))
 
     @property
     def finished(self):
@@ -316,13 +318,18 @@ class SimNode(Node):
 
     def _apply_command(self, raw):
         try:
-            forces = conversions.forces_from_serialized(raw, self.sim.params.n_links,
-                                                        self.max_force)
+            forces, answers_ns = conversions.command_from_serialized(
+                raw, self.sim.params.n_links, self.max_force)
         except ValueError as error:
             self.rejected_commands += 1
             self.get_logger().warning(
                 f'rejected link_forces command ({error}); {self.rejected_commands} rejected so '
                 'far, keeping the last good command', throttle_duration_sec=1.0)
+            return
+        if self.lock_step and answers_ns is not None and answers_ns != self._stamp_ns():
+            # A gait node answers every time it is asked: the second answer to a tick that
+            # was asked for again comes after the first has driven it.
+            self.stale_answers += 1
             return
         taken = self.schedule.take_command(forces)
         self.accepted_commands += 1
