@@ -23,13 +23,12 @@ import tempfile
 import time
 
 from multileg_ros.cli.processes import parameter_arguments, ros_environment
+from multileg_ros.ros.node_main import TEARDOWN_CUT_SHORT
 
 BIN = Path(sys.executable).parent
 NODES = {'sim_node': {'lock_step': True}, 'gait_node': {'lock_step': True, 'gait': 'direct'}}
 # The line each node logs once it runs (before it, a signal finds the default handlers).
 RUNNING = {'sim_node': b'simulating N=', 'gait_node': b'gait for'}
-# What a node prints when its teardown deadline ends it (multileg_ros.ros.node_main._end).
-CUT_SHORT = 'had not finished deleting the DDS participant'
 
 
 def native_stacks(pid):
@@ -98,9 +97,11 @@ def main():
             logs[name].seek(0)
             log = logs[name].read().decode(errors='replace')
             failed += status != 0
-            if CUT_SHORT in log:
+            if TEARDOWN_CUT_SHORT in log:
                 cut_short += 1
                 print(f'round {k}: {name} exited {status} by the teardown deadline', flush=True)
+        for log_file in logs.values():
+            log_file.close()
     print(f'{args.rounds} rounds: {hung} process(es) still running after {args.grace:g} s, '
           f'{cut_short} ended by the teardown deadline, {failed} with a non-zero status; '
           f'the slowest exit came {slowest:.2f} s after SIGTERM')

@@ -17,19 +17,19 @@ import time
 
 import pytest
 
+from multileg_ros.ros.node_main import TEARDOWN_CUT_SHORT
 from ros_helpers import kill_showing_stacks, Output, start_console_script
 
 ROUNDS = 6
 ABOVE_INFO = re.compile(r'\[(WARN|ERROR|FATAL)\]|Traceback|terminate called|Aborted|'
                         r'KeyboardInterrupt|error_already_set')
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
-MIDDLEWARE_DEADLINE = 'had not finished deleting the DDS participant'
 
 
 def above_info(text):
     """The lines logged above INFO, but for the teardown deadline's."""
     return [line for line in text.splitlines()
-            if ABOVE_INFO.search(line) and MIDDLEWARE_DEADLINE not in line]
+            if ABOVE_INFO.search(line) and TEARDOWN_CUT_SHORT not in line]
 
 
 def interrupt_and_check(processes, signal_number, outputs):

@@ -109,8 +109,7 @@ class WaveGait:
         numpy.ndarray, shape (..., n_links)
         """
         times = np.asarray(time, dtype=float)
-        return sampled_forces([self], times.reshape(-1), n_links)[:, 0].reshape(
-            times.shape + (n_links,))
+        return sampled_forces([self], times, n_links)[:, 0].reshape(times.shape + (n_links,))
 
     @property
     def peak_force(self):

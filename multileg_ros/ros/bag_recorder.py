@@ -150,6 +150,7 @@ class BagRecorder(Node):
             self._write_received()
         for subscription in getattr(self, 'subscriptions_by_topic', {}).values():
             self.destroy_subscription(subscription)
+        self.subscriptions_by_topic = {}
         if getattr(self, 'writer', None) is not None:
             self.writer.close()
             self.writer = None

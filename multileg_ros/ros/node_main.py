@@ -17,6 +17,8 @@ from multileg_ros.ros.teardown import arm_exit_deadline
 # Wall seconds the middleware gets to tear a process's nodes down once their outputs are
 # finished (a normal teardown takes 0.1-0.4 s).
 TEARDOWN_LIMIT_WALL = 3.0
+# The words of the line a process prints when that limit ends it (tests and probes look for it).
+TEARDOWN_CUT_SHORT = 'had not finished deleting the DDS participant'
 # Timers that pace work in wall time, whatever use_sim_time says.
 STEADY_CLOCK = Clock(clock_type=ClockType.STEADY_TIME)
 
@@ -201,7 +203,7 @@ def _end(nodes, status):
     names = ', '.join(node.get_name() for node in nodes) or 'node'
     arm_exit_deadline(
         TEARDOWN_LIMIT_WALL, status,
-        f'[WARN] [{names}]: the middleware had not finished deleting the DDS participant '
+        f'[WARN] [{names}]: the middleware {TEARDOWN_CUT_SHORT} '
         f'{TEARDOWN_LIMIT_WALL:g} s after the run ended (a known Fast DDS wait while a '
         f'discovery callback runs); the outputs are complete; exiting with status {status}')
     for node in nodes:

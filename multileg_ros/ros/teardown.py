@@ -2,10 +2,10 @@
 
 Once a node's own work is done (its outputs closed), what is left of its exit belongs to the
 middleware: deleting the DDS participant.  With rmw_fastrtps that deletion can busy-wait for
-many seconds: ``DomainParticipant::set_listener(nullptr)`` waits for a discovery callback in
-flight (a peer leaving at the same moment), and while it waits it holds, almost without a
-break, the mutex that the callback needs in order to end (seen on Jazzy, Fast DDS 2.14: one
-process in 250 lock-step rounds stopped together with their peer; eProsima/Fast-DDS#6513).
+many seconds: ``DomainParticipant::set_listener(nullptr)`` spins until a discovery callback in
+flight (a peer leaving at the same moment) has ended, while that callback's thread waits for
+a mutex inside Fast DDS's listener (the stacks of one process in 250 lock-step rounds stopped
+together with their peer, Jazzy, Fast DDS 2.14; eProsima/Fast-DDS#6513).
 The wait runs inside an rclpy call that holds the GIL, so no Python thread or signal handler
 can run meanwhile.  :func:`arm_exit_deadline` therefore sets a POSIX timer whose expiry runs
 libc's ``puts`` (the message) and ``_exit`` (the run's exit status) on threads of their own,
