@@ -27,6 +27,9 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <!-- Animations: GIFs by Pillow; MP4s where an ffmpeg is installed (rosdep key ffmpeg,
+       optional: multileg animate says what to install when none is found). -->
+  <exec_depend>python3-pil</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
 
@@ -35,6 +38,10 @@
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-yourdfpy-pip</test_depend>
   <test_depend>python3-colcon-common-extensions</test_depend>
+
+  <!-- The documentation site (docs/, built by Sphinx as rosdoc2 does); numpydoc and the
+       theme have no rosdep key: pip install -e '.[docs]'. -->
+  <doc_depend>python3-sphinx</doc_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -12,6 +12,10 @@ ROS_PACKAGES = ('rclpy', 'rmw-fastrtps-cpp', 'std-msgs', 'sensor-msgs', 'geometr
                 'visualization-msgs', 'rosgraph-msgs', 'std-srvs')
 
 
+# The documentation site (docs/); the suite builds it too.
+DOCS = ['sphinx', 'numpydoc', 'sphinx-rtd-theme', 'myst-parser']
+
+
 def ros_wheels(distribution):
     return [f'ros-{distribution}-{package}' for package in ROS_PACKAGES]
 
@@ -27,15 +31,17 @@ setup(
         ('share/' + package_name + '/launch', glob('launch/*.launch.xml')),
     ],
     python_requires='>=3.10',
-    install_requires=['setuptools', 'numpy', 'scipy', 'numba', 'matplotlib', 'pyyaml',
-                      'rosbags>=0.11'],
+    install_requires=['setuptools', 'numpy', 'scipy', 'numba', 'matplotlib', 'pillow',
+                      'pyyaml', 'rosbags>=0.11'],
     extras_require={
         'ros': ros_wheels('kilted'),
         'ros-kilted': ros_wheels('kilted'),
         'ros-jazzy': ros_wheels('jazzy'),
         'dask': ['dask[distributed]'],
+        'video': ['imageio-ffmpeg'],
+        'docs': DOCS,
         'test': ['pytest', 'colcon-core', 'colcon-ros', 'colcon-python-setup-py',
-                 'ros-ament-package', 'yourdfpy', 'vermin'],
+                 'ros-ament-package', 'yourdfpy', 'vermin', 'imageio-ffmpeg', *DOCS],
     },
     zip_safe=True,
     maintainer='multileg_ros maintainers',

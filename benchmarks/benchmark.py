@@ -408,6 +408,23 @@ def bench_flood(seconds=5.0):
                          f'{100 * sim_cpu:.0f} %')
 
 
+def bench_animate():
+    """multileg animate on a 600 s demo bag (the direct gait) at 20 frames per second."""
+    with tempfile.TemporaryDirectory() as scratch:
+        scratch = Path(scratch)
+        env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE=os.environ.get(
+            'ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST'))
+        subprocess.run([str(BIN / 'multileg'), 'demo', '--out', str(scratch / 'demo')],
+                       check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                       env=env)
+        seconds = run_seconds([str(BIN / 'multileg'), 'animate', str(scratch / 'demo' / 'direct'),
+                               '--fps', '20', '--out', str(scratch / 'walk.gif')])
+        size_mb = (scratch / 'walk.gif').stat().st_size / 1e6
+    row('multileg animate: 600 s demo bag at 20 fps', 'the run in real time', 600.0, seconds,
+        's', target=1, note=f'12 001 frames of 640x480 to a {size_mb:.0f} MB GIF, bag reading '
+                            'included')
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--full', action='store_true',
@@ -416,6 +433,7 @@ def main():
     parser.add_argument('--no-ros', action='store_true', help='skip the node cases')
     parser.add_argument('--ros-only', action='store_true', help='only the node cases')
     parser.add_argument('--flood-only', action='store_true', help='only the flood rows')
+    parser.add_argument('--animate-only', action='store_true', help='only the animation row')
     args = parser.parse_args()
     print(f'machine: {os.cpu_count()} cores, {platform.machine()}, Python '
           f'{platform.python_version()}; numpy {np.__version__}, scipy {scipy.__version__}, '
@@ -426,6 +444,9 @@ def main():
           f'{"ratio":>8} {"target":>8} verdict')
     if args.flood_only:
         bench_flood()
+        return
+    if args.animate_only:
+        bench_animate()
         return
     if not args.ros_only:
         bench_rhs(args.quick)
@@ -441,6 +462,7 @@ def main():
             bench_fast_mode(10.0, 1000, None, executor)
             bench_publish_jitter(10.0, executor)
         bench_flood()
+        bench_animate()
     print('  (ratios: baseline / project; medians of alternating pairs where repeated; '
           f'numba threading layer: {numba.threading_layer()})')
 

@@ -9,7 +9,7 @@ processes, counts from the first applied force (or the first state) for ``window
 then interrupts both.  Each round prints one JSON line; a gap of joint_states over 0.1 s is
 placed in time (from sim_node's start) with the delays of the first messages after it:
 ``received - source`` large means the wait was inside DDS, ``taken - received`` large means
-the listener's process was late.  The README's "A known pause" quotes its rounds.
+the listener's process was late.  "A known pause" in docs/nodes.md quotes its rounds.
 """
 
 import argparse

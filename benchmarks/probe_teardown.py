@@ -7,7 +7,7 @@ the exit statuses.
 
     python probe_teardown.py [--rounds 100] [--delay 0.0:1.0] [--grace 5] [--domain 170]
 
-The README's section on stopping quotes its counts: the hang was Fast DDS busy-waiting in
+"A bounded exit" in docs/nodes.md quotes its counts: the hang was Fast DDS busy-waiting in
 ``DomainParticipant::set_listener`` while deleting the participant during a discovery
 callback (see multileg_ros.ros.teardown).
 """

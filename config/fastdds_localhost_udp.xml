@@ -10,7 +10,7 @@
 
   With the shared-memory transport that LOCALHOST adds, Fast DDS sometimes holds every
   message from a node for 0.3 s at its participant's first periodic announcement (the
-  README's "A known pause"); over UDP alone it does not.
+  section "A known pause" in docs/nodes.md); over UDP alone it does not.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>

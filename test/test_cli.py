@@ -104,6 +104,12 @@ def test_demo_records_bags_and_holds_the_claims(tmp_path):
     metrics = json.loads((tmp_path / 'metrics.json').read_text())
     assert_paper_claims(metrics)
     assert (tmp_path / 'fig2.png').is_file() and (tmp_path / 'fig3.png').is_file()
+    from PIL import Image
+    for gait in ('constant', 'direct', 'retrograde'):
+        with Image.open(tmp_path / f'snapshots_{gait}.png') as snapshots:
+            assert snapshots.format == 'PNG'
+        with Image.open(tmp_path / f'walk_{gait}.gif') as walk:
+            assert walk.n_frames == 60 * 20 + 1  # the last 60 s at 20 frames per second
     again = multileg('demo', '--out', tmp_path, '--t-end', '1')
     assert again.returncode == 2 and 'exist already' in again.stderr
 

@@ -203,3 +203,31 @@ def test_a_lock_step_answer_names_its_tick():
     assert msg.layout.dim[0].label == 'links@1230000000' and msg.layout.dim[0].size == 10
     assert conversions.answered_time_ns(conversions.forces_msg(np.ones(10), msg)) is None
     assert msg.layout.dim[0].label == 'links'
+
+
+@pytest.mark.parametrize('node_class, overrides', [
+    (SimNode, [Parameter('lock_step', value=True)]),
+    (GaitNode, [Parameter('lock_step', value=True)]),
+], ids=['sim_node', 'gait_node'])
+def test_a_node_has_exactly_the_topics_and_services_of_its_tables(context, node_class,
+                                                                  overrides):
+    """The tables the documentation prints are the ones the node is made from."""
+    import importlib
+    from multileg_ros.ros.interfaces import type_name
+    module = importlib.import_module(node_class.__module__)
+    node = node_class(context=context, parameter_overrides=overrides)
+    try:
+        published = {(p.topic_name, type_name(p.msg_type)) for p in node.publishers}
+        published -= {('/rosout', 'rcl_interfaces/msg/Log'),
+                      ('/parameter_events', 'rcl_interfaces/msg/ParameterEvent')}
+        subscribed = {(s.topic_name, type_name(s.msg_type)) for s in node.subscriptions}
+        assert published == {(node.resolve_topic_name(t.name), type_name(t.message_type))
+                             for t in module.TOPICS if t.publishes}
+        assert subscribed == {(node.resolve_topic_name(t.name), type_name(t.message_type))
+                              for t in module.TOPICS if not t.publishes}
+        # Besides rclpy's parameter services (named <node>/...), as the node created them.
+        services = {s.srv_name for s in node.services
+                    if not s.srv_name.startswith(f'{node.get_name()}/')}
+        assert services == {s.name for s in getattr(module, 'SERVICES', ())}
+    finally:
+        node.destroy_node()

@@ -12,7 +12,8 @@ REPO = Path(__file__).resolve().parent.parent
 FIXTURE = yaml.safe_load((Path(__file__).parent / 'fixtures' / 'rosdistro'
                           / 'package_dependencies.yaml').read_text())
 UBUNTU = {'humble': 'jammy', 'jazzy': 'noble', 'kilted': 'noble'}
-DEPEND_TAGS = ('depend', 'build_depend', 'exec_depend', 'test_depend', 'buildtool_depend')
+DEPEND_TAGS = ('depend', 'build_depend', 'exec_depend', 'test_depend', 'buildtool_depend',
+               'doc_depend')
 
 
 def dependencies():
@@ -71,10 +72,12 @@ def test_the_resolver_reads_rosdeps_rules(rule, codename, expected):
 MODULE_KEYS = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'numba': 'python3-numba',
                'matplotlib': 'python3-matplotlib', 'yaml': 'python3-yaml',
                'rosbags': 'python3-rosbags-pip', 'pytest': 'python3-pytest',
-               'yourdfpy': 'python3-yourdfpy-pip'}
-# No rosdep key: pip-installed where wanted (the README says so), imported only where used.
+               'yourdfpy': 'python3-yourdfpy-pip', 'PIL': 'python3-pil'}
+# No rosdep key: pip-installed where wanted (docs/install.md says so), imported only where used.
 WITHOUT_KEY = {'vermin': 'the Python-version check of test_compat.py',
-               'dask': 'multileg sweep --engine dask'}
+               'dask': 'multileg sweep --engine dask',
+               'imageio_ffmpeg': 'MP4s of multileg animate (or a system ffmpeg, rosdep key '
+                                 'ffmpeg)'}
 
 
 def imported_modules(paths):

@@ -6,10 +6,14 @@ import re
 REPO = Path(__file__).resolve().parent.parent
 
 
-def readme_commands():
-    text = (REPO / 'README.md').read_text()
+def readme_commands(page='README.md'):
+    text = (REPO / page).read_text()
     section = text.split('## On a fresh machine', 1)[1].split('\n## ', 1)[0]
     return [line.strip() for line in section.splitlines() if line.startswith('    ')]
+
+
+def test_the_installation_page_gives_the_readmes_two_commands():
+    assert readme_commands('docs/install.md') == readme_commands()
 
 
 def test_ci_runs_the_readme_set_up_and_test_command():

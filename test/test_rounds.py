@@ -8,8 +8,8 @@ both processes exit 0 within 5 s.
 
 The rounds run under two middleware settings.  ``localhost``: the suite's own,
 ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, under which Fast DDS adds its shared-memory
-transport.  There one failure has a known signature and a cause outside the package (the
-README's "A known pause"): every state arrives, but once in the window they all arrive
+transport.  There one failure has a known signature and a cause outside the package ("A
+known pause" in docs/nodes.md): every state arrives, but once in the window they all arrive
 0.30-0.37 s late (``KNOWN_PAUSE_S``), at the first periodic announcement of sim_node's
 participant.  Such a round, and only such a round, is reported as an expected failure (``x``,
 with the pause's size), never as a pass.  ``udp``: the package's profile
@@ -40,7 +40,7 @@ MIDDLEWARE = {
             PROFILE_VARIABLE.get(running_distribution(), 'FASTDDS_DEFAULT_PROFILES_FILE'):
                 str(UDP_PROFILE)},
 }
-# Run by hand with --count 25 (see the README's "A known pause" for the counts).
+# Run by hand with --count 25 (see "A known pause" in docs/nodes.md for the counts).
 ROUNDS = 2
 WINDOW_S = 3.0
 PUBLISH_PERIOD_S = 0.01

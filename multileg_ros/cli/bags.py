@@ -29,19 +29,28 @@ def _unique_labels(runs):
     return labels
 
 
-def _model_params(args, n_links):
+def _model_params_of(link_length, n_links):
     from multileg_ros.core.model import ChainParameters
     try:
-        return ChainParameters(n_links=n_links, link_length=args.link_length)
+        return ChainParameters(n_links=n_links, link_length=link_length)
     except ValueError as error:
         raise UsageError(str(error)) from None
+
+
+def _with_link_length(run, link_length):
+    return replace(run, params=_model_params_of(link_length, run.params.n_links))
+
+
+def read_bag_run(path, link_length):
+    """The run recorded in the bag at ``path``, with a body of ``link_length``."""
+    return _with_link_length(_read_runs([path])[0], link_length)
 
 
 def metrics_of_bags(paths, args):
     """The metrics of each bag's run, with the body of ``--link-length``; and the runs."""
     runs = _unique_labels(_read_runs(paths))
-    return {label: replace(run, params=_model_params(args, run.params.n_links)).metrics(
-                args.threshold) for label, run in runs.items()}, runs
+    return {label: _with_link_length(run, args.link_length).metrics(args.threshold)
+            for label, run in runs.items()}, runs
 
 
 def cmd_analyze(args):

@@ -13,6 +13,7 @@ from multileg_ros.cli.bags import add_analysis_options, metrics_of_bags, save_ru
 from multileg_ros.cli.common import (DOMAIN_ID, non_negative_float, positive_float,
                                      prepare_out_dir, print_metrics_table, report_claims, SEED,
                                      UsageError, whole_number, write_json)
+from multileg_ros.cli.pictures import save_demo_pictures
 from multileg_ros.cli.ros import sim_and_gait
 from multileg_ros.core import gaits
 
@@ -109,6 +110,10 @@ def cmd_demo(args):
     metrics, runs = metrics_of_bags(bags, args)
     write_json(out_dir / 'metrics.json', metrics)
     save_run_figures(runs, out_dir, args.format)
+    drawing = time.monotonic()
+    save_demo_pictures(runs, metrics, out_dir, args.format)
+    print(f'snapshots and animations drawn in {time.monotonic() - drawing:.1f} s',
+          file=sys.stderr)
     print_metrics_table(metrics)
     report_claims(metrics)
     return 0

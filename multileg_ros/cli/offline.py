@@ -12,7 +12,8 @@ from multileg_ros.core import analysis, gaits
 from multileg_ros.core.simulation import simulate, simulate_many
 
 
-def _simulate(params, gait, args):
+def simulate_from_args(params, gait, args):
+    """One run of ``gait`` with the integration options of ``args``, timed on stderr."""
     try:
         with timed(gait.name):
             return simulate(params, gait, args.t_end, method=args.method, rtol=args.rtol,
@@ -38,7 +39,7 @@ def cmd_reproduce(args):
         except (RuntimeError, ValueError) as error:
             raise UsageError(str(error)) from None
     else:
-        results = [_simulate(params, gait, args) for gait in gait_list]
+        results = [simulate_from_args(params, gait, args) for gait in gait_list]
     metrics = {result.gait_name: analysis.result_metrics(result, args.threshold)
                for result in results}
     _write_outputs(out_dir, results, metrics, args.format)
@@ -50,7 +51,7 @@ def cmd_reproduce(args):
 def cmd_simulate(args):
     params, gait = body_and_gait(args, args.gait)
     out_dir = prepare_out_dir(args.out)
-    result = _simulate(params, gait, args)
+    result = simulate_from_args(params, gait, args)
     metrics = {args.gait: analysis.result_metrics(result, args.threshold)}
     np.savez_compressed(out_dir / 'trajectory.npz', time=result.time, q=result.q, qd=result.qd,
                         forces=result.forces, **{'params_' + k: v for k, v in

@@ -78,7 +78,7 @@ def run_metrics(time, joint_angles, head_speed, forcing_power,
     -------
     dict
         ``onset_time`` (or ``None``), ``late_amplitude`` (``{'phi1': ..., 'phi5': ...,
-        'phi9': ...}`` for N = 10: max |phi_j| over the last quarter), ``late_head_speed``
+        'phi9': ...}`` for N = 10: ``max |phi_j|`` over the last quarter), ``late_head_speed``
         (mean over the last quarter), ``growth_rate`` (or ``None``) and ``mean_power`` (mean
         power delivered by the forces over the last quarter).
     """

@@ -50,7 +50,7 @@ class FloquetResult:
     periodic_state : ndarray
         State of the periodic straight walk at t = 0.
     periodicity_error : float
-        Max |velocity change| over one period of the full model started on that state.
+        Largest ``|velocity change|`` over one period of the full model started on that state.
     convergence : float or None
         Change of the leading exponent when the RK4 step is halved.
     """

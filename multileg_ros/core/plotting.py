@@ -9,7 +9,7 @@ import numpy as np
 from multileg_ros.core.analysis import reported_joints
 
 __all__ = ['save_figures', 'plot_joint_angles', 'plot_stability_map',
-           'plot_branch', 'plot_sweep', 'PANEL_LETTERS']
+           'plot_branch', 'plot_sweep', 'plot_snapshots', 'SNAPSHOT_LAYOUTS', 'PANEL_LETTERS']
 
 PANEL_LETTERS = 'ABCDEFGHIJKLMNOPQRSTUVWXYZ'
 
@@ -164,3 +164,85 @@ def plot_sweep(rows, axis_names, out_dir, image_format='png'):
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return [path]
+
+
+SNAPSHOT_LAYOUTS = ('side', 'overlay')
+
+
+def _draw_body(ax, points, colour, label=None):
+    """Links as thick segments, joints as circles, the head as a filled triangle."""
+    ax.plot(points[:, 0], points[:, 1], '-', color=colour, lw=3.0, solid_capstyle='round',
+            label=label)
+    ax.plot(points[1:-1, 0], points[1:-1, 1], 'o', ms=4.5, mfc='white', mec=colour, mew=1.2)
+    ax.plot(points[0, 0], points[0, 1], '^', ms=9, color=colour)
+
+
+def plot_snapshots(run, times, path, layout='side'):
+    """The body's shape at ``times`` in the style of the paper's Fig. 1, written to ``path``.
+
+    Parameters
+    ----------
+    run : multileg_ros.core.runs.SimulationResult
+    times : sequence of float
+        Each drawn at the last sample at or before it (its own time in the title).
+    layout : {'side', 'overlay'}
+        ``'side'``: one panel per time, each centred on the body, all at one scale, in world
+        axes.  ``'overlay'``: all shapes in one panel, each shifted so that its centroid is at
+        the origin (the shapes compared, not the distance walked), coloured by time.
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    from pathlib import Path
+    from multileg_ros.core import model
+    if layout not in SNAPSHOT_LAYOUTS:
+        raise ValueError(f'layout must be one of {", ".join(SNAPSHOT_LAYOUTS)}, got {layout!r}')
+    if len(times) == 0:
+        raise ValueError('no times to draw')
+    samples = run.sample_indices(times)
+    bodies = model.link_endpoints(run.q[samples], run.params)
+    centroids = bodies.mean(axis=1)
+    shapes = bodies - centroids[:, None, :]
+    # One scale for every shape: the largest extent along x and along y, with a margin.
+    margin = 0.5 * run.params.link_length
+    half_x = 1.15 * float(np.abs(shapes[..., 0]).max()) + margin
+    half_y = max(1.15 * float(np.abs(shapes[..., 1]).max()) + margin, 0.2 * half_x)
+    panel_height = min(3.2 * half_y / half_x, 6.0)
+    plt = _pyplot()
+    if layout == 'overlay':
+        fig, ax = plt.subplots(figsize=(7, 1.4 * panel_height + 1.2))
+        colours = plt.get_cmap('viridis')(np.linspace(0.0, 0.9, len(samples)))
+        for shape, colour, sample in zip(shapes, colours, samples):
+            _draw_body(ax, shape, colour, f't = {run.time[sample]:.1f}')
+        ax.set_xlim(-half_x, half_x)
+        ax.set_ylim(-half_y, half_y)
+        ax.set_xlabel('x - centroid')
+        ax.set_ylabel('y - centroid')
+        ax.legend(loc='upper left', bbox_to_anchor=(1.01, 1.0), fontsize='small')
+        axes = [ax]
+    else:
+        columns = min(len(samples), 4)
+        rows = -(-len(samples) // columns)
+        fig, grid = plt.subplots(rows, columns, squeeze=False,
+                                 figsize=(3.2 * columns + 0.6, (panel_height + 0.9) * rows + 0.5))
+        axes = grid.ravel()
+        for ax, body, centroid, sample in zip(axes, bodies, centroids, samples):
+            _draw_body(ax, body, 'C0')
+            ax.set_xlim(centroid[0] - half_x, centroid[0] + half_x)
+            ax.set_ylim(centroid[1] - half_y, centroid[1] + half_y)
+            ax.set_title(f't = {run.time[sample]:.1f}', fontsize='medium')
+            ax.set_xlabel('x')
+        for ax in axes[len(samples):]:
+            ax.set_visible(False)
+        for row in grid:
+            row[0].set_ylabel('y')
+    for ax in axes:
+        ax.set_aspect('equal', adjustable='box')
+        ax.grid(alpha=0.3)
+    fig.suptitle(f'{run.label}: body shape (head: triangle)')
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

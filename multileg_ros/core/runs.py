@@ -41,6 +41,23 @@ class SimulationResult:
     def label(self):
         return self.gait_name
 
+    def sample_indices(self, times):
+        """Index of the last sample at or before each of ``times``.
+
+        Raises
+        ------
+        ValueError
+            When one of ``times`` precedes the first sample or follows the last.
+        """
+        times = np.asarray(times, dtype=float)
+        first, last = self.time[0], self.time[-1]
+        outside = times[(times < first - 1e-9) | (times > last + 1e-9)]
+        if outside.size:
+            raise ValueError(f'time {outside[0]:g} is outside the run ({first:g} ... {last:g})')
+        # The tolerance takes a time that rounding put a hair before its sample to it.
+        index = np.searchsorted(self.time, times + 1e-9, side='right') - 1
+        return np.clip(index, 0, len(self.time) - 1)
+
     @property
     def joint_angles(self):
         """Joint angles, shape (T, N-1) [rad]."""

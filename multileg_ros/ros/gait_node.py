@@ -9,8 +9,9 @@ from std_msgs.msg import Float64MultiArray
 
 from multileg_ros.ros import conversions, node_parameters
 from multileg_ros.core import gaits
-from multileg_ros.ros.node_main import (publisher_without_event_handlers, run_node,
-                                        STEADY_CLOCK)
+from multileg_ros.ros.interfaces import (create_publishers, PUBLISHES, SUBSCRIBES,
+                                         topic_named, TopicSpec)
+from multileg_ros.ros.node_main import run_node, STEADY_CLOCK
 from multileg_ros.ros.node_parameters import ParameterSpec
 
 NODE_NAME = 'gait_node'
@@ -19,6 +20,13 @@ COMMAND_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 LOCK_STEP_CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
+TOPICS = (
+    TopicSpec('link_forces', Float64MultiArray, COMMAND_QOS, PUBLISHES,
+              'the N leg forces of the gait at the node clock\'s time (in lock_step: at each '
+              '/clock tick, labelled links@<tick ns>)'),
+    TopicSpec('/clock', Clock, LOCK_STEP_CLOCK_QOS, SUBSCRIBES,
+              "the lock-step simulator's ticks, each answered once", 'lock_step'),
+)
 WAVE_FIELDS = ('amplitude', 'offset', 'period', 'phase_lag')
 CLOCK_CHECK_PERIOD = 0.5
 
@@ -72,13 +80,12 @@ class GaitNode(Node):
         # The compiled wave is loaded (on a first start, compiled) now rather than in the first
         # answer, which a lock-step sim_node would otherwise ask for again.
         self.gait.forces(0.0, self.n_links)
-        self.publisher = publisher_without_event_handlers(self, Float64MultiArray, 'link_forces',
-                                                          COMMAND_QOS)
+        self.publisher = create_publishers(self, TOPICS)['link_forces']
         self.command_msg = Float64MultiArray()
         self.published = 0
         if values['lock_step']:
             self.pending_clock_ns = None
-            self.create_subscription(Clock, '/clock', self._on_clock, LOCK_STEP_CLOCK_QOS)
+            topic_named(TOPICS, '/clock').subscribe(self, self._on_clock)
             self.timer = self.create_timer(0.01, self._answer_pending, clock=STEADY_CLOCK)
         else:
             self.timer = self.create_timer(1.0 / values['publish_rate'], self._on_timer)

@@ -82,7 +82,7 @@ def make_executor(context=None, kind=None):
     rclpy's experimental events executor where the installation has it, kept for the
     benchmark's side-by-side rows only: under it sim_node's timer and subscription callbacks
     stopped for good in some runs, and a gait_node spun in ``executor.shutdown()`` after
-    SIGINT (see the README's section on executors).
+    SIGINT (see "Executor" in docs/nodes.md).
     """
     kind = kind or os.environ.get(EXECUTOR_VARIABLE, 'single')
     if kind == 'events':

@@ -1,6 +1,5 @@
 """sim_node: integrates the chain at a fixed step and publishes its state."""
 
-import functools
 import math
 import time
 
@@ -16,8 +15,9 @@ from visualization_msgs.msg import MarkerArray
 
 from multileg_ros.ros import conversions, node_parameters
 from multileg_ros.core.model import ChainParameters
-from multileg_ros.ros.node_main import (PolledCallbackGroup, publisher_without_event_handlers,
-                                        run_node, STEADY_CLOCK, take_held)
+from multileg_ros.ros.interfaces import (create_publishers, PUBLISHES, ServiceSpec, SUBSCRIBES,
+                                         topic_named, TopicSpec)
+from multileg_ros.ros.node_main import PolledCallbackGroup, run_node, STEADY_CLOCK, take_held
 from multileg_ros.ros.node_parameters import ParameterSpec
 from multileg_ros.ros.urdf import chain_urdf, joint_names, link_names
 from multileg_ros.core.simulator import ChainSimulator
@@ -41,6 +41,33 @@ DESCRIPTION_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 # get their turn.
 FAST_SLICE_WALL = 0.005
 
+OWNS_TIME = 'lock_step, publish_clock or a real_time_factor other than 1'
+TOPICS = (
+    TopicSpec('joint_states', JointState, STATE_QOS, PUBLISHES,
+              'joint angles phi_i [rad], their rates [rad/s] and spring + damper torques '
+              '(effort), joints joint_1 ... joint_{N-1}, at publish_rate'),
+    TopicSpec('head_pose', PoseStamped, STATE_QOS, PUBLISHES,
+              'head point (x_h, y_h) and head link yaw theta_1, in frame_id'),
+    TopicSpec('head_twist', TwistStamped, STATE_QOS, PUBLISHES,
+              'head point velocity and head link yaw rate, in frame_id'),
+    TopicSpec('applied_forces', JointState, STATE_QOS, PUBLISHES,
+              'leg force held on each link from its stamp on (effort, links link_1 ... link_N)'),
+    TopicSpec('body_markers', MarkerArray, 10, PUBLISHES,
+              'the links as a line strip and the joints as spheres, for RViz',
+              'marker_rate > 0'),
+    TopicSpec('robot_description', String, DESCRIPTION_QOS, PUBLISHES,
+              "the chain's URDF, once at start"),
+    TopicSpec('/clock', Clock, CLOCK_QOS, PUBLISHES, 'simulated time, at every publish instant '
+              '(in lock_step: every command period, the tick a gait answers)', OWNS_TIME),
+    TopicSpec('link_forces', Float64MultiArray, COMMAND_QOS, SUBSCRIBES,
+              'the N leg forces to hold; a command of the wrong length, non-finite or beyond '
+              'max_force is refused and counted'),
+)
+SERVICES = (
+    ServiceSpec('~/reset', Trigger, 'back to the initial state at time zero (perturbation '
+                'drawn again from seed)'),
+    ServiceSpec('~/pause', SetBool, 'true: hold the integration (time stops); false: go on'),
+)
 RUN_TOPICS = ('joint_states', 'head_pose', 'head_twist', 'applied_forces', 'link_forces',
               '/clock')
 _MODEL = 'model parameter (dimensionless, read-only): '
@@ -134,16 +161,13 @@ class SimNode(Node):
         self.joint_names = joint_names(params.n_links)
         self.frame_id = values['frame_id']
 
-        publisher = functools.partial(publisher_without_event_handlers, self)
-        self.joint_pub = publisher(JointState, 'joint_states', STATE_QOS)
-        self.pose_pub = publisher(PoseStamped, 'head_pose', STATE_QOS)
-        self.twist_pub = publisher(TwistStamped, 'head_twist', STATE_QOS)
-        self.applied_pub = publisher(JointState, 'applied_forces', STATE_QOS)
-        self.marker_pub = publisher(MarkerArray, 'body_markers', 10)
-        self.description_pub = publisher(String, 'robot_description', DESCRIPTION_QOS)
-        self.description_pub.publish(String(data=chain_urdf(params)))
-        self.clock_pub = (publisher(Clock, '/clock', CLOCK_QOS)
-                          if self.owns_time else None)
+        publishers = create_publishers(self, TOPICS, () if self.owns_time else ('/clock',))
+        self.joint_pub, self.pose_pub, self.twist_pub, self.applied_pub, self.marker_pub = (
+            publishers[name] for name in ('joint_states', 'head_pose', 'head_twist',
+                                          'applied_forces', 'body_markers'))
+        publishers['robot_description'].publish(String(data=chain_urdf(params)))
+        self.description_pub = publishers['robot_description']
+        self.clock_pub = publishers.get('/clock')
         # One message per topic, refilled before each publish.
         self.joint_msg, self.applied_msg = JointState(), JointState()
         self.pose_msg, self.twist_msg, self.clock_msg = PoseStamped(), TwistStamped(), Clock()
@@ -151,12 +175,13 @@ class SimNode(Node):
         # lock-step a command drives the next steps at once; otherwise the executor never
         # wakes for one: each tick takes the newest from the reader (of depth 1), so a flood
         # of commands costs the node nothing.
-        self.command_sub = self.create_subscription(
-            Float64MultiArray, 'link_forces', self._on_command, COMMAND_QOS, raw=True,
+        self.command_sub = topic_named(TOPICS, 'link_forces').subscribe(
+            self, self._on_command, raw=True,
             callback_group=None if self.lock_step else PolledCallbackGroup())
         self.pending_command = None
-        self.create_service(Trigger, '~/reset', self._on_reset)
-        self.create_service(SetBool, '~/pause', self._on_pause)
+        handlers = {'~/reset': self._on_reset, '~/pause': self._on_pause}
+        for service in SERVICES:
+            service.serve(self, handlers[service.name])
 
         self.rejected_commands = 0
         self.accepted_commands = 0

@@ -1,0 +1,135 @@
+"""The documentation site builds without a warning, its examples pass as doctests, and its
+node page holds every row of every node's parameter and topic tables."""
+
+from html.parser import HTMLParser
+from pathlib import Path
+import re
+import shutil
+import subprocess
+import sys
+
+import pytest
+import yaml
+
+from multileg_ros.ros import bag_recorder, gait_node, sim_node
+from multileg_ros.ros.interfaces import type_name
+
+REPO = Path(__file__).resolve().parent.parent
+
+NODES = {'sim_node': sim_node, 'gait_node': gait_node, 'bag_recorder': bag_recorder}
+
+
+class TableRows(HTMLParser):
+    """The text of each cell of each table row of an HTML page."""
+
+    def __init__(self):
+        super().__init__()
+        self.rows, self.row, self.cell = [], None, None
+
+    def handle_starttag(self, tag, attrs):
+        if tag == 'tr':
+            self.row = []
+        elif tag in ('td', 'th') and self.row is not None:
+            self.cell = []
+
+    def handle_endtag(self, tag):
+        if tag in ('td', 'th') and self.cell is not None:
+            self.row.append(' '.join(''.join(self.cell).split()))
+            self.cell = None
+        elif tag == 'tr' and self.row is not None:
+            self.rows.append(self.row)
+            self.row = None
+
+    def handle_data(self, data):
+        if self.cell is not None:
+            self.cell.append(data)
+
+
+def sphinx(builder, source, out):
+    return subprocess.run([sys.executable, '-m', 'sphinx', '-W', '--keep-going', '-b', builder,
+                           str(source), str(out)], capture_output=True, text=True, timeout=900)
+
+
+@pytest.fixture(scope='module')
+def site(tmp_path_factory):
+    """The site built from a copy of docs/ beside package.xml (the pictures are made in the
+    copy; the package is the installed one)."""
+    tmp = tmp_path_factory.mktemp('docs')
+    source = tmp / 'docs'
+    shutil.copy(REPO / 'package.xml', tmp)
+    shutil.copytree(REPO / 'docs', source, ignore=shutil.ignore_patterns('_build',
+                                                                         '_generated'))
+    built = sphinx('html', source, tmp / 'html')
+    assert built.returncode == 0, built.stdout[-2000:] + built.stderr
+    return source, tmp / 'html'
+
+
+def table_rows(page):
+    parser = TableRows()
+    parser.feed(page.read_text())
+    return parser.rows
+
+
+def yaml_text(value):
+    """A default as the page shows it, from the YAML value."""
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, list):
+        return '[' + ', '.join(value) + ']'
+    if isinstance(value, str):
+        return repr(value)
+    return f'{value:g}' if isinstance(value, float) else str(value)
+
+
+@pytest.mark.parametrize('node_name', NODES)
+def test_the_parameter_page_holds_every_parameter_of_every_node(site, node_name):
+    _, html = site
+    rows = table_rows(html / 'nodes.html')
+    config = yaml.safe_load((REPO / 'config' / f'{node_name}.yaml').read_text())
+    defaults = config[node_name]['ros__parameters']
+    by_name = {}
+    for row in rows:
+        if len(row) == 6:
+            by_name.setdefault(row[0], []).append(row)
+    for spec in NODES[node_name].PARAMETERS:
+        wanted = [yaml_text(defaults[spec.name]), 'yes' if spec.read_only else 'no',
+                  ' '.join(spec.description.split())]
+        matching = [row for row in by_name.get(spec.name, ())
+                    if [row[2], row[4], row[5]] == wanted]
+        assert matching, (node_name, spec.name, wanted, by_name.get(spec.name))
+        bounds = [value for value in (spec.minimum, spec.maximum)
+                  if value is not None and abs(value) < 1e300]
+        for value in bounds:
+            assert f'{value:g}' in matching[0][3], (spec.name, matching[0][3])
+        for choice in spec.choices or ():
+            assert repr(choice) in matching[0][3], (spec.name, choice)
+
+
+@pytest.mark.parametrize('node_name', ['sim_node', 'gait_node'])
+def test_the_node_page_holds_every_topic_and_service(site, node_name):
+    _, html = site
+    rows = table_rows(html / 'nodes.html')
+    module = NODES[node_name]
+    for spec in module.TOPICS:
+        assert [spec.name, spec.direction, type_name(spec.message_type)] in [
+            row[:3] for row in rows], spec.name
+    for spec in getattr(module, 'SERVICES', ()):
+        assert [spec.name, type_name(spec.service_type),
+                ' '.join(spec.description.split())] in rows, spec.name
+
+
+def test_the_pictures_are_made_by_the_commands_the_pages_show(site):
+    source, html = site
+    for name in ('snapshots_direct.png', 'snapshots_overlay.png', 'walk_direct.gif'):
+        assert (source / '_generated' / name).stat().st_size > 1000
+        assert (html / '_images' / name).is_file()
+    text = re.sub(r'<[^>]+>', '', (html / 'pictures.html').read_text())
+    assert 'multileg animate --gait direct --t-end 300 --start 280' in ' '.join(text.split())
+
+
+def test_the_examples_of_the_pages_pass_as_doctests(site, tmp_path):
+    source, _ = site
+    result = sphinx('doctest', source, tmp_path / 'doctest')
+    assert result.returncode == 0, result.stdout[-3000:]
+    assert ' 0 failures in tests' in result.stdout
+    assert 'tests in default' in (tmp_path / 'doctest' / 'output.txt').read_text()
