@@ -54,6 +54,7 @@ setup(
             'multileg = multileg_ros.cli.main:main',
             'sim_node = multileg_ros.ros.sim_node:main',
             'gait_node = multileg_ros.ros.gait_node:main',
+            'controller_node = multileg_ros.ros.controller_node:main',
             'bag_recorder = multileg_ros.ros.bag_recorder:main',
             'walk = multileg_ros.ros.walk:main',
         ],

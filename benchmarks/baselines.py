@@ -82,3 +82,21 @@ def rk4_run(chain, state, wave, step, n_steps):
         k4 = chain.derivative(state + step * k3, wave_forces(t + step, n, *wave))
         state = state + (step / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
     return state
+
+
+def closed_loop_rk4_run(chain, state, command, command_period, step, t_end):
+    """A plain closed loop: every ``command_period`` ask ``command(t, q, qd)`` for the forces,
+    hold them over plain RK4 steps; returns the states at the command instants."""
+    n = chain.n + 2
+    per_command = int(round(command_period / step))
+    states = [state]
+    for k in range(int(round(t_end / command_period))):
+        forces = np.asarray(command(k * command_period, state[:n], state[n:]))
+        for _ in range(per_command):
+            k1 = chain.derivative(state, forces)
+            k2 = chain.derivative(state + 0.5 * step * k1, forces)
+            k3 = chain.derivative(state + 0.5 * step * k2, forces)
+            k4 = chain.derivative(state + step * k3, forces)
+            state = state + (step / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+        states.append(state)
+    return np.array(states)

@@ -152,6 +152,43 @@ def bench_reproduction_integration(full):
     print(f'{"  t = 0 ... 600, ode45 tolerances":<44}', flush=True)
 
 
+def bench_closed_loop():
+    """600 time units of the phase-feedback gait (sigma = 1), commands every 0.05, RK4 at
+    0.01: the Python method and the compiled form against the plain loop."""
+    from baselines import closed_loop_rk4_run
+    from multileg_ros.core.controllers import load_controller, observe, run_controller
+    spec, t_end = 'multileg_ros.controllers.phase_feedback:PhaseFeedbackGait', 600.0
+    params = ChainParameters()
+    chain = DenseChain()
+    state0 = initial_state(params, perturbation=1e-3)
+    plain_controller = load_controller(spec, 10, {'sigma': 1.0})
+
+    def plain():
+        plain_controller.reset()
+        return closed_loop_rk4_run(
+            chain, state0, lambda t, q, qd: plain_controller.command(t, observe(t, q, qd,
+                                                                                params)),
+            0.05, 0.01, t_end)
+
+    def project(compiled):
+        controller = load_controller(spec, 10, {'sigma': 1.0})
+        return run_controller(params, controller, t_end, 0.01, perturbation=1e-3,
+                              compiled=compiled).result.q
+
+    # The yardstick computes what the project computes.
+    started = time.perf_counter()
+    first = project(True)
+    compile_seconds = time.perf_counter() - started
+    baseline_q = plain()[:, :12]
+    assert np.max(np.abs(baseline_q[:200] - first[:200])) < 1e-6
+    for compiled, name in ((False, 'Python method'), (True, 'compiled form')):
+        b, p, ratio = paired(plain, lambda: project(compiled), 3, 1)
+        note = (f'first call {compile_seconds:.1f} s (compiles the loop, once per process)'
+                if compiled else 'the controller in Python, the body in the compiled kernel')
+        row(f'closed loop 600 s, {name}', 'plain loop: (a) + RK4', b, p, 's', ratio,
+            note=note)
+
+
 def run_seconds(command, env=None):
     start = time.perf_counter()
     subprocess.run(command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
@@ -434,6 +471,8 @@ def main():
     parser.add_argument('--ros-only', action='store_true', help='only the node cases')
     parser.add_argument('--flood-only', action='store_true', help='only the flood rows')
     parser.add_argument('--animate-only', action='store_true', help='only the animation row')
+    parser.add_argument('--closed-loop-only', action='store_true',
+                        help='only the closed-loop rows')
     args = parser.parse_args()
     print(f'machine: {os.cpu_count()} cores, {platform.machine()}, Python '
           f'{platform.python_version()}; numpy {np.__version__}, scipy {scipy.__version__}, '
@@ -448,12 +487,16 @@ def main():
     if args.animate_only:
         bench_animate()
         return
+    if args.closed_loop_only:
+        bench_closed_loop()
+        return
     if not args.ros_only:
         bench_rhs(args.quick)
         bench_reproduction_integration(args.full)
         bench_reproduce_process()
         bench_sweep(args.full)
         bench_sweep_command()
+        bench_closed_loop()
     if not args.no_ros:
         # The nodes' executor, then rclpy's experimental events executor for comparison.
         for executor in EXECUTORS:

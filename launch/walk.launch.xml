@@ -5,9 +5,14 @@
 
     ros2 launch multileg_ros walk.launch.xml gait:=direct
     ros2 launch multileg_ros walk.launch.xml gait:=retrograde lock_step:=true record:=true
+    ros2 launch multileg_ros walk.launch.xml controller:=multileg_ros.controllers.head_speed:HeadSpeedPI
+
+  controller:=module:Class runs controller_node with that controller in place of gait_node.
 -->
 <launch>
   <arg name="gait" default="direct" description="constant, direct or retrograde"/>
+  <arg name="controller" default=""
+       description="module:Class of a controller to run in place of the gait ('': the gait)"/>
   <arg name="n_links" default="10" description="number of links N of both nodes"/>
   <arg name="real_time_factor" default="1.0"
        description="1: wall clock, k: k times faster, 0: as fast as possible (lock-step)"/>
@@ -39,9 +44,21 @@
     <param name="wait_for_subscribers" value="$(var subscribers_to_wait_for)"/>
   </node>
 
-  <node pkg="multileg_ros" exec="gait_node" name="gait_node" output="screen">
+  <let name="use_controller" value="$(eval '&quot;$(var controller)&quot; != &quot;&quot;')"/>
+
+  <node pkg="multileg_ros" exec="gait_node" name="gait_node" output="screen"
+        unless="$(var use_controller)">
     <param from="$(find-pkg-share multileg_ros)/config/gait_node.yaml"/>
     <param name="gait" value="$(var gait)"/>
+    <param name="n_links" value="$(var n_links)"/>
+    <param name="lock_step" value="$(var run_lock_step)"/>
+    <param name="use_sim_time" value="$(var follow_sim_time)"/>
+  </node>
+
+  <node pkg="multileg_ros" exec="controller_node" name="controller_node" output="screen"
+        if="$(var use_controller)">
+    <param from="$(find-pkg-share multileg_ros)/config/controller_node.yaml"/>
+    <param name="controller" value="$(var controller)"/>
     <param name="n_links" value="$(var n_links)"/>
     <param name="lock_step" value="$(var run_lock_step)"/>
     <param name="use_sim_time" value="$(var follow_sim_time)"/>

@@ -11,12 +11,13 @@ import sys
 import pytest
 import yaml
 
-from multileg_ros.ros import bag_recorder, gait_node, sim_node
+from multileg_ros.ros import bag_recorder, controller_node, gait_node, sim_node
 from multileg_ros.ros.interfaces import type_name
 
 REPO = Path(__file__).resolve().parent.parent
 
-NODES = {'sim_node': sim_node, 'gait_node': gait_node, 'bag_recorder': bag_recorder}
+NODES = {'sim_node': sim_node, 'gait_node': gait_node, 'controller_node': controller_node,
+         'bag_recorder': bag_recorder}
 
 
 class TableRows(HTMLParser):
@@ -105,7 +106,7 @@ def test_the_parameter_page_holds_every_parameter_of_every_node(site, node_name)
             assert repr(choice) in matching[0][3], (spec.name, choice)
 
 
-@pytest.mark.parametrize('node_name', ['sim_node', 'gait_node'])
+@pytest.mark.parametrize('node_name', ['sim_node', 'gait_node', 'controller_node'])
 def test_the_node_page_holds_every_topic_and_service(site, node_name):
     _, html = site
     rows = table_rows(html / 'nodes.html')
@@ -123,6 +124,7 @@ def test_the_pictures_are_made_by_the_commands_the_pages_show(site):
     for name in ('snapshots_direct.png', 'snapshots_overlay.png', 'walk_direct.gif'):
         assert (source / '_generated' / name).stat().st_size > 1000
         assert (html / '_images' / name).is_file()
+    assert (source / '_generated' / 'feedback_study' / 'sweep.csv').is_file()
     text = re.sub(r'<[^>]+>', '', (html / 'pictures.html').read_text())
     assert 'multileg animate --gait direct --t-end 300 --start 280' in ' '.join(text.split())
 

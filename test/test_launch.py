@@ -54,7 +54,8 @@ def test_every_exec_is_a_console_script(launch, setup_arguments):
     scripts = {entry.split('=')[0].strip()
                for entry in setup_arguments['entry_points']['console_scripts']}
     nodes = launch.findall('.//node')
-    assert {node.get('exec') for node in nodes} == {'sim_node', 'gait_node', 'bag_recorder'}
+    assert {node.get('exec') for node in nodes} == {'sim_node', 'gait_node', 'controller_node',
+                                                    'bag_recorder'}
     for node in nodes:
         assert node.get('pkg') == 'multileg_ros' and node.get('exec') in scripts
 
@@ -63,7 +64,7 @@ def test_every_named_file_is_installed(launch, setup_arguments):
     installed = installed_share_files(setup_arguments)
     named = [value for element in launch.iter() for value in element.attrib.values()
              if SHARE in value]
-    assert len(named) == 3
+    assert len(named) == 4  # the config file of each node
     for value in named:
         relative = value.split(SHARE, 1)[1]
         assert relative in installed, relative
@@ -83,8 +84,9 @@ def test_every_argument_used_is_declared_before(launch):
 
 
 def node_parameters(exec_name):
-    from multileg_ros.ros import bag_recorder, gait_node, sim_node
-    module = {'sim_node': sim_node, 'gait_node': gait_node, 'bag_recorder': bag_recorder}
+    from multileg_ros.ros import bag_recorder, controller_node, gait_node, sim_node
+    module = {'sim_node': sim_node, 'gait_node': gait_node, 'bag_recorder': bag_recorder,
+              'controller_node': controller_node}
     return {spec.name for spec in module[exec_name].PARAMETERS} | {'use_sim_time'}
 
 
@@ -133,8 +135,10 @@ def launched_nodes(launch, **arguments):
     arguments, parameter files first, then the ``<param name= value=>`` that follow."""
     values, nodes = {}, {}
     for element in launch:
-        condition = element.get('if')
+        condition, exception = element.get('if'), element.get('unless')
         if condition is not None and not truthy(substitute(condition, values)):
+            continue
+        if exception is not None and truthy(substitute(exception, values)):
             continue
         if element.tag == 'arg':
             values[element.get('name')] = str(arguments.pop(element.get('name'),
@@ -189,6 +193,17 @@ def test_the_gait_follows_simulated_time_whenever_sim_node_owns_it(
     if use_sim_time == 'false':
         owns_time = sim['lock_step'] or sim['publish_clock'] or sim['real_time_factor'] != 1.0
         assert gait['use_sim_time'] is owns_time
+
+
+def test_a_controller_runs_in_place_of_the_gait(launch):
+    spec = 'multileg_ros.controllers.head_speed:HeadSpeedPI'
+    nodes = launched_nodes(launch, controller=spec, lock_step='true', record='true')
+    assert set(nodes) == {'sim_node', 'controller_node', 'bag_recorder'}
+    controller = nodes['controller_node']
+    assert controller['controller'] == spec
+    assert controller['lock_step'] is nodes['sim_node']['lock_step'] is True
+    assert controller['use_sim_time'] is True
+    assert 'controller_node' not in launched_nodes(launch)
 
 
 def test_glob_of_setup_finds_the_launch_file():

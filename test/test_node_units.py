@@ -231,3 +231,28 @@ def test_a_node_has_exactly_the_topics_and_services_of_its_tables(context, node_
         assert services == {s.name for s in getattr(module, 'SERVICES', ())}
     finally:
         node.destroy_node()
+
+
+def test_a_controller_sees_offline_what_the_node_reads_from_the_messages():
+    """The offline observation of a state and the one controller_node builds from sim_node's
+    messages are the same numbers, bit for bit: the two runs are one run."""
+    from multileg_ros.core.controllers import observe
+    from multileg_ros.core.model import ChainParameters
+    from multileg_ros.core.simulator import ChainSimulator
+    from multileg_ros.ros.urdf import joint_names
+    params = ChainParameters()
+    sim = ChainSimulator(params, 0.01, 0.3, 0.2, 1)
+    sim.set_forces(np.linspace(-1.0, 2.0, 10))
+    sim.advance(137)
+    stamp = sim.time_ns
+    joints = conversions.joint_state_msg(stamp, joint_names(10), *sim.joint_readout())
+    pose = conversions.head_pose_msg(stamp, *sim.head_pose())
+    twist = conversions.head_twist_msg(stamp, *sim.head_velocity())
+    from_messages = conversions.body_state(1.37, joints, pose, twist)
+    offline = observe(1.37, sim.q, sim.qd, params)
+    for name in ('joint_positions', 'joint_velocities', 'joint_efforts', 'head_position',
+                 'head_velocity', 'q', 'qd'):
+        np.testing.assert_array_equal(getattr(from_messages, name), getattr(offline, name))
+    assert (from_messages.head_yaw, from_messages.head_yaw_rate) == (offline.head_yaw,
+                                                                     offline.head_yaw_rate)
+    assert np.abs(offline.q - sim.q).max() < 1e-12  # what the topics carry is the state

@@ -7,8 +7,9 @@ made by the commands the page shows.
 ``node-topics NODE`` and ``node-services NODE``
     The node's ``TOPICS`` and ``SERVICES`` (:mod:`multileg_ros.ros.interfaces` rows).
 ``command-figure``
-    Its content is one ``multileg`` command line writing ``{out}``; the directive runs it at
-    build time, shows the command and includes the picture.
+    Its content is one ``multileg`` command line writing ``{out}`` (with ``:file: NAME``, a
+    directory holding the picture NAME); the directive runs it at build time, shows the
+    command and includes the picture.
 """
 
 import importlib
@@ -25,6 +26,7 @@ from sphinx.util.docutils import SphinxDirective
 
 NODE_MODULES = {'sim_node': 'multileg_ros.ros.sim_node',
                 'gait_node': 'multileg_ros.ros.gait_node',
+                'controller_node': 'multileg_ros.ros.controller_node',
                 'bag_recorder': 'multileg_ros.ros.bag_recorder'}
 PARAMETER_COLUMNS = ('parameter', 'type', 'default', 'range', 'read-only', 'description')
 TOPIC_COLUMNS = ('topic', 'direction', 'type', 'QoS', 'when', 'description')
@@ -173,15 +175,19 @@ class CommandFigure(SphinxDirective):
 
     has_content = True
     option_spec = {'name': directives.unchanged_required, 'alt': directives.unchanged,
-                   'width': directives.unchanged}
+                   'width': directives.unchanged, 'file': directives.unchanged}
 
     def run(self):
         command = ' '.join(line.strip() for line in self.content if line.strip())
         name = self.options['name']
         generated = Path(self.env.srcdir) / '_generated'
         generated.mkdir(exist_ok=True)
-        picture = generated / name
-        words = [word.replace('{out}', str(picture)) for word in shlex.split(command)]
+        # With :file:, {out} is a directory that the command writes the picture into.
+        out = generated / name
+        picture = out / self.options['file'] if 'file' in self.options else out
+        uri = f'/_generated/{name}' + (f'/{self.options["file"]}' if 'file' in self.options
+                                       else '')
+        words = [word.replace('{out}', str(out)) for word in shlex.split(command)]
         if words[0] != 'multileg':
             raise self.error(f'not a multileg command: {command}')
         # Made again at every build, so that no picture outlives the command that made it.
@@ -192,7 +198,9 @@ class CommandFigure(SphinxDirective):
                                  + (result.stderr.strip().splitlines() or [''])[-1])
         shown = command.replace('{out}', name)
         block = nodes.literal_block(shown, shown, language='console')
-        image = nodes.image(uri=f'/_generated/{name}', alt=self.options.get('alt', shown))
+        if not picture.is_file():
+            raise ExtensionError(f'{command}: wrote no {picture.name}')
+        image = nodes.image(uri=uri, alt=self.options.get('alt', shown))
         if 'width' in self.options:
             image['width'] = self.options['width']
         return [block, image]

@@ -7,6 +7,7 @@ exit status 2.
 
 import argparse
 from contextlib import contextmanager
+from dataclasses import replace
 import json
 import math
 import os
@@ -115,6 +116,20 @@ def add_gait_arguments(parser):
                             'sign (--set phase_lag= takes the signed lag)')
 
 
+def add_controller_arguments(parser):
+    """``--controller SPEC`` and how it runs offline."""
+    group = parser.add_argument_group('closed loop (in place of --gait)')
+    group.add_argument('--controller', metavar='module:Class|path.py:Class',
+                       help='a multileg_ros.core.controllers.Controller subclass; --set sets '
+                            'its parameters by name; integrated by RK4 at --step, its forces '
+                            'held over its command period')
+    group.add_argument('--form', choices=('auto', 'python', 'compiled'), default='auto',
+                       help="auto: a single run calls the controller's Python method, a sweep "
+                            'its compiled form where it has one')
+    group.add_argument('--max-force', type=positive_float, default=2000.0,
+                       help="largest force a command may hold (sim_node's max_force)")
+
+
 def add_set_argument(parser, what):
     """``--set NAME=VALUE``, repeatable, in the one vocabulary of the study parameters."""
     parser.add_argument('--set', action='append', metavar='NAME=VALUE',
@@ -170,6 +185,42 @@ def body_and_gait(args, gait_name, settings=None):
                   'phase_lag': gaits.signed_lag(gait_name, args.phase_lag), **settings}
         return study_point(gait_name, values, model_from_args(args))
     except ValueError as error:
+        raise UsageError(str(error)) from None
+
+
+def controller_and_body(args):
+    """The controller of ``--controller`` and the body of the model options, with the
+    ``--set`` values: a controller parameter's name sets it, any other names a body
+    parameter (in the study vocabulary)."""
+    from multileg_ros.core.controllers import controller_class
+    from multileg_ros.core.study_parameters import BODY_PARAMETERS, canonical
+    try:
+        chosen = controller_class(args.controller)
+        controller_values, body_values = {}, {}
+        for text in getattr(args, 'set', None) or ():
+            name, separator, value = text.partition('=')
+            name = name.strip()
+            if not separator:
+                raise ValueError(f'--set {text!r}: give NAME=VALUE')
+            target = controller_values
+            if name not in chosen.parameters:
+                try:
+                    name = canonical(name)
+                except ValueError:
+                    raise ValueError(f'unknown parameter {name!r}: {chosen.__name__} has '
+                                     f'{", ".join(chosen.parameters) or "none"}, the body '
+                                     f'{", ".join(BODY_PARAMETERS)}') from None
+                if name not in chosen.parameters:
+                    if name not in BODY_PARAMETERS:
+                        raise ValueError(f'{name} is a gait parameter; {chosen.__name__} has '
+                                         + (', '.join(chosen.parameters) or 'none'))
+                    target = body_values
+            if name in target:
+                raise ValueError(f'{name} is set twice')
+            target[name] = finite_float(value) if name != 'n_links' else int(value)
+        body = replace(model_from_args(args), **body_values)
+        return chosen(body.n_links, **controller_values), body
+    except (ValueError, argparse.ArgumentTypeError) as error:
         raise UsageError(str(error)) from None
 
 

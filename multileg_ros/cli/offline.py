@@ -4,10 +4,11 @@ import sys
 
 import numpy as np
 
-from multileg_ros.cli.common import (add_gait_arguments, add_model_arguments,
-                                     add_run_arguments, add_set_argument, body_and_gait,
-                                     prepare_out_dir, print_metrics_table, report_claims,
-                                     timed, UsageError, write_json)
+from multileg_ros.cli.common import (add_controller_arguments, add_gait_arguments,
+                                     add_model_arguments, add_run_arguments, add_set_argument,
+                                     body_and_gait, controller_and_body, prepare_out_dir,
+                                     print_metrics_table, report_claims, timed, UsageError,
+                                     write_json)
 from multileg_ros.core import analysis, gaits
 from multileg_ros.core.simulation import simulate, simulate_many
 
@@ -48,14 +49,49 @@ def cmd_reproduce(args):
     return 0
 
 
-def cmd_simulate(args):
-    params, gait = body_and_gait(args, args.gait)
-    out_dir = prepare_out_dir(args.out)
-    result = simulate_from_args(params, gait, args)
-    metrics = {args.gait: analysis.result_metrics(result, args.threshold)}
+def run_controller_from_args(args):
+    """The closed-loop run of ``--controller`` with the integration options of ``args`` (RK4
+    at ``--step``), timed on stderr: ``(controller, body, ClosedLoopRun)``."""
+    from multileg_ros.core.controllers import run_controller
+    controller, params = controller_and_body(args)
+    form = args.form == 'compiled'
+    if form and controller.compiled_command is None:
+        raise UsageError(f'{controller.name} has no compiled form; use --form python')
+    try:
+        with timed(controller.name):
+            run = run_controller(params, controller, args.t_end, args.step, args.perturbation,
+                                 args.seed, args.max_force, compiled=form)
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+    return controller, params, run
+
+
+def _save_trajectory(out_dir, result, params):
     np.savez_compressed(out_dir / 'trajectory.npz', time=result.time, q=result.q, qd=result.qd,
                         forces=result.forces, **{'params_' + k: v for k, v in
                                                  params.as_dict().items()})
+
+
+def cmd_simulate(args):
+    if (args.gait is None) == (args.controller is None):
+        raise UsageError('give --gait or --controller, not '
+                         + ('both' if args.gait else 'neither'))
+    out_dir = prepare_out_dir(args.out)
+    if args.controller is not None:
+        _, params, run = run_controller_from_args(args)
+        result = run.result
+        if run.error is not None:
+            _save_trajectory(out_dir, result, params)
+            print(f'wrote {out_dir / "trajectory.npz"} (up to t = {result.time[-1]:g})',
+                  file=sys.stderr)
+            raise UsageError(str(run.error))
+        label = result.label
+    else:
+        params, gait = body_and_gait(args, args.gait)
+        result = simulate_from_args(params, gait, args)
+        label = args.gait
+    metrics = {label: analysis.result_metrics(result, args.threshold)}
+    _save_trajectory(out_dir, result, params)
     _write_outputs(out_dir, [result], metrics, args.format)
     print_metrics_table(metrics)
     return 0
@@ -73,7 +109,8 @@ def register(commands):
     def add_offline_command(name, help_text, handler):
         command = commands.add_parser(name, help=help_text)
         if handler is cmd_simulate:
-            command.add_argument('--gait', choices=gaits.GAIT_NAMES, required=True)
+            command.add_argument('--gait', choices=gaits.GAIT_NAMES)
+            add_controller_arguments(command)
         command.add_argument('--out', required=True, help='output directory')
         command.add_argument('--format', choices=('png', 'svg', 'pdf'), default='png')
         add_run_arguments(command)

@@ -39,8 +39,43 @@ def cmd_floquet(args):
     return 0
 
 
+def cmd_controller_sweep(args):
+    """``multileg sweep --controller``: a grid over the controller's parameters."""
+    from multileg_ros.core import plotting, sweep
+    from multileg_ros.core.controllers import controller_class
+    try:
+        chosen = controller_class(args.controller)
+        axes = [sweep.parse_controller_axis(text, chosen.parameters) for text in args.axis]
+        fixed = {}
+        for text in args.set or ():
+            name, values = sweep.parse_controller_axis(text, chosen.parameters)
+            if len(values) != 1:
+                raise ValueError(f'--set {text!r}: one value')
+            fixed[name] = values[0]
+        spec = sweep.ControllerSweepSpec(args.controller, axes, args.t_end, args.step,
+                                         args.perturbation, args.seed, fixed)
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+    out_dir = prepare_out_dir(args.out)
+    started = time.monotonic()
+    try:
+        rows = sweep.run_controller_sweep(spec, out_dir, args.workers, _progress('sweep'))
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+    failed = [row for row in rows if row.get('error')]
+    print(f'sweep of {len(rows)} points done in {time.monotonic() - started:.1f} s'
+          + (f'; {len(failed)} ended early, the first: {failed[0]["error"]}' if failed else ''),
+          file=sys.stderr)
+    for path in plotting.plot_sweep(rows, [n for n, _ in axes], out_dir, args.format):
+        print(f'wrote {path}', file=sys.stderr)
+    print(f'wrote {out_dir / "sweep.csv"}', file=sys.stderr)
+    return 0
+
+
 def cmd_sweep(args):
     from multileg_ros.core import plotting, sweep
+    if args.controller is not None:
+        return cmd_controller_sweep(args)
     try:
         axes = [sweep.parse_axis(text) for text in args.axis]
         spec = sweep.SweepSpec(axes, args.gait, args.t_end, args.step, args.output_interval,
@@ -253,6 +288,10 @@ def register(commands):
     sweep.add_argument('--out', required=True, help='output directory (resumable)')
     sweep.add_argument('--gait', choices=gaits.GAIT_NAMES, default='direct',
                        help='base gait (a phase_lag axis sets the lag and its sign)')
+    sweep.add_argument('--controller', metavar='module:Class|path.py:Class',
+                       help='sweep a closed loop instead of a gait: an --axis or --set named '
+                            "as one of the controller's parameters sets it (its compiled "
+                            'form runs where it has one, the points on --workers threads)')
     sweep.add_argument('--t-end', type=positive_float, default=600.0)
     sweep.add_argument('--step', type=positive_float, default=0.01, help='RK4 step')
     sweep.add_argument('--output-interval', type=positive_float, default=0.1)

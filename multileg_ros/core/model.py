@@ -22,6 +22,7 @@ __all__ = [
     'ChainParameters', 'joint_angles', 'joint_velocities', 'com_positions', 'com_velocities',
     'head_speed', 'accelerations', 'state_derivative', 'joint_torques', 'kinetic_energy',
     'spring_energy', 'power_balance', 'link_endpoints', 'link_yaws', 'coordinate_name',
+    'planar_quaternion', 'yaw_of_quaternion',
 ]
 
 
@@ -127,6 +128,18 @@ def coordinate_name(index, n_links):
     names = ['x_h', 'y_h'] + [f'theta_{i}' for i in range(1, n_links + 1)]
     name = names[index % n_coordinates]
     return name if index < n_coordinates else f'd{name}/dt'
+
+
+def planar_quaternion(yaw):
+    """``(z, w)`` of the quaternion of a rotation by ``yaw`` [rad] about z (as head_pose
+    carries the head link's yaw)."""
+    return math.sin(0.5 * yaw), math.cos(0.5 * yaw)
+
+
+def yaw_of_quaternion(z, w):
+    """Yaw [rad] of the planar quaternion ``(z, w)``: the inverse of
+    :func:`planar_quaternion`."""
+    return 2.0 * math.atan2(z, w)
 
 
 def joint_angles(q):

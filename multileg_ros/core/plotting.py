@@ -133,16 +133,27 @@ def plot_sweep(rows, axis_names, out_dir, image_format='png'):
     plt = _pyplot()
     out_dir = Path(out_dir)
     metrics = ('leading_exponent', 'late_amplitude', 'late_head_speed', 'cost_of_transport')
-    if len(axis_names) == 1:
-        name = axis_names[0]
-        x = [row[name] for row in rows]
+    distinct = {name: sorted({row[name] for row in rows}) for name in axis_names}
+    short = [name for name in axis_names if len(distinct[name]) <= 4]
+    if len(axis_names) == 1 or (len(axis_names) == 2 and short):
+        # One axis, or two of which one has a few values: a line per value of the short one.
+        name = axis_names[0] if len(axis_names) == 1 else next(
+            n for n in axis_names if n != short[-1])
+        lines = [(None, rows)] if len(axis_names) == 1 else [
+            (value, [row for row in rows if row[short[-1]] == value])
+            for value in distinct[short[-1]]]
         fig, axes = plt.subplots(len(metrics), 1, figsize=(7, 2.2 * len(metrics)), sharex=True)
         for ax, metric in zip(axes, metrics):
-            ax.plot(x, [np.nan if row[metric] is None else row[metric] for row in rows], 'o-',
-                    ms=3)
+            for value, line in lines:
+                line = sorted(line, key=lambda row: row[name])
+                ax.plot([row[name] for row in line],
+                        [np.nan if row.get(metric) is None else row[metric] for row in line],
+                        'o-', ms=3, label=None if value is None else f'{short[-1]} = {value:.4g}')
             ax.set_ylabel(metric.replace('_', ' '))
             ax.grid(alpha=0.3)
         axes[0].axhline(0.0, color='k', lw=0.6)
+        if len(lines) > 1:
+            axes[0].legend(fontsize='small')
         axes[-1].set_xlabel(name)
     elif len(axis_names) == 2:
         first, second = axis_names

@@ -23,9 +23,13 @@ import numpy as np
 from multileg_ros.core import floquet
 from multileg_ros.core.analysis import largest_late_amplitude
 from multileg_ros.core.simulation import initial_state, simulate_batch
-from multileg_ros.core.study_parameters import parse_axis, PARAMETERS, study_point
+from multileg_ros.core.model import ChainParameters
+from multileg_ros.core.study_parameters import (BODY_PARAMETERS, canonical, parse_axis,
+                                                parse_values, PARAMETERS, study_point)
 
 __all__ = ['AXES', 'parse_axis', 'SweepSpec', 'run_batch', 'run_sweep', 'write_table',
+           'ControllerSweepSpec', 'parse_controller_axis', 'run_controller_sweep',
+           'metric_row',
            'write_csv', 'COLUMNS']
 
 AXES = PARAMETERS
@@ -127,18 +131,19 @@ def run_batch(spec_dict, members):
                         for _ in members])
     result = simulate_batch(params, gait_list, spec.t_end, spec.step, spec.output_interval,
                             states0=states0)
-    rows = []
-    for b, ((index, values), exponent) in enumerate(zip(members, exponents)):
-        metrics = result.metrics(b)
-        speed = metrics['late_head_speed']
-        weight = params.total_mass
-        rows.append({'index': index, **values, 'leading_exponent': exponent,
-                     'late_amplitude': largest_late_amplitude(metrics),
-                     'late_head_speed': speed, 'mean_power': metrics['mean_power'],
-                     'cost_of_transport': metrics['mean_power'] / (weight * speed)
-                     if speed > 0 else math.inf,
-                     'onset_time': metrics['onset_time'], 'growth_rate': metrics['growth_rate']})
-    return rows
+    return [metric_row(index, values, exponent, result.metrics(b), params)
+            for b, ((index, values), exponent) in enumerate(zip(members, exponents))]
+
+
+def metric_row(index, values, exponent, metrics, params):
+    """One row of a sweep table: the point, its leading exponent and its run's metrics."""
+    speed = metrics['late_head_speed']
+    return {'index': index, **values, 'leading_exponent': exponent,
+            'late_amplitude': largest_late_amplitude(metrics),
+            'late_head_speed': speed, 'mean_power': metrics['mean_power'],
+            'cost_of_transport': metrics['mean_power'] / (params.total_mass * speed)
+            if speed > 0 else math.inf,
+            'onset_time': metrics['onset_time'], 'growth_rate': metrics['growth_rate']}
 
 
 def _check_manifest(out_dir, spec):
@@ -227,6 +232,115 @@ def _run_on_dask(spec_dict, batches, scheduler, workers, collect):
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+@dataclass
+class ControllerSweepSpec:
+    """A sweep over a controller's parameters (and the body's): each point one closed-loop
+    run (:func:`multileg_ros.core.controllers.run_controller`, the compiled form where the
+    controller has one) and the Floquet exponent of its straight walk
+    (:func:`multileg_ros.core.closed_loop.closed_loop_floquet`, where it has a compiled form
+    and a ``period``)."""
+
+    controller: str
+    axes: list
+    t_end: float = 600.0
+    step: float = 0.01
+    perturbation: float = 1e-6
+    seed: int = 0
+    fixed: dict = None
+
+    def __post_init__(self):
+        from multileg_ros.core.controllers import controller_class
+        self.controller_class = controller_class(self.controller)
+        names = [name for name, _ in self.axes]
+        if not names:
+            raise ValueError('give at least one --axis')
+        if len(set(names)) != len(names):
+            raise ValueError(f'an axis is given twice: {", ".join(names)}')
+        for _, values in self.points():
+            self.point_of(values)
+
+    def as_dict(self):
+        return {'controller': self.controller, 'axes': [[n, list(v)] for n, v in self.axes],
+                't_end': self.t_end, 'step': self.step, 'perturbation': self.perturbation,
+                'seed': self.seed, 'fixed': dict(self.fixed or {})}
+
+    points = SweepSpec.points
+
+    def point_of(self, values):
+        """The controller and the body at a grid point (the fixed values, then the axes');
+        a name of the controller's parameters sets it, any other a body parameter."""
+        values = {**(self.fixed or {}), **values}
+        chosen = self.controller_class
+        controller_values = {n: v for n, v in values.items() if n in chosen.parameters}
+        body_values = {n: v for n, v in values.items() if n not in chosen.parameters}
+        unknown = sorted(set(body_values) - set(BODY_PARAMETERS))
+        if unknown:
+            raise ValueError(f'{unknown[0]} is no parameter of {chosen.__name__} (it has '
+                             f'{", ".join(chosen.parameters) or "none"}) nor of the body')
+        body = ChainParameters(**body_values)
+        return chosen(body.n_links, **controller_values), body
+
+
+def parse_controller_axis(text, controller_parameters):
+    """``NAME=START:STOP:COUNT`` or ``NAME=V1,V2,...`` of a controller parameter (its own
+    name) or of the body (the study vocabulary)."""
+    name, separator, values = text.partition('=')
+    name = name.strip()
+    if not separator:
+        raise ValueError(f'--axis {text!r}: give NAME=START:STOP:COUNT or NAME=V1,V2,...')
+    if name not in controller_parameters:
+        name = canonical(name)
+    return name, parse_values(name, values.strip())
+
+
+def run_controller_point(spec, index, values):
+    """The row of one point of a :class:`ControllerSweepSpec`."""
+    from multileg_ros.core.closed_loop import closed_loop_floquet
+    from multileg_ros.core.controllers import run_controller
+    controller, body = spec.point_of(values)
+    compiled = controller.compiled_command is not None
+    run = run_controller(body, controller, spec.t_end, spec.step, spec.perturbation,
+                         spec.seed, compiled=compiled)
+    exponent = None
+    if compiled and hasattr(controller, 'period'):
+        exponent = closed_loop_floquet(body, controller, controller.period, spec.step,
+                                       workers=1).leading_exponent
+    if run.error is not None:
+        return {'index': index, **values, 'leading_exponent': exponent,
+                'error': str(run.error)}
+    return metric_row(index, values, exponent, run.result.metrics(), body)
+
+
+def run_controller_sweep(spec, out_dir, workers=None, progress=None, table='sweep.csv'):
+    """Run (or finish) a controller sweep into ``out_dir`` (``points.jsonl``, then the table),
+    the points on ``workers`` threads (the compiled loop runs without the GIL); returns all
+    rows sorted by point index."""
+    import os
+    from concurrent.futures import ThreadPoolExecutor
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    _check_manifest(out_dir, spec)
+    done = finished_points(out_dir)
+    todo = [(index, values) for index, values in spec.points() if index not in done]
+    total = len(spec.points())
+    if progress:
+        progress(len(done), total)
+    with open(out_dir / 'points.jsonl', 'a') as sink, \
+            ThreadPoolExecutor(max_workers=workers or os.cpu_count()) as pool:
+        futures = [pool.submit(run_controller_point, spec, index, values)
+                   for index, values in todo]
+        for future in futures:
+            row = future.result()
+            sink.write(json.dumps(row) + '\n')
+            sink.flush()
+            done[row['index']] = row
+            if progress:
+                progress(len(done), total)
+    rows = [done[i] for i in sorted(done)]
+    write_table(out_dir / table, rows, [name for name, _ in spec.axes], METRIC_COLUMNS)
+    return rows
 
 
 def write_table(path, rows, axis_names, metric_columns=METRIC_COLUMNS):

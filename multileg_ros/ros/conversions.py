@@ -19,13 +19,14 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA, Float64MultiArray, MultiArrayDimension
 from visualization_msgs.msg import Marker, MarkerArray
 
+from multileg_ros.core.controllers import BodyState
 from multileg_ros.core.simulator import validate_forces
 from multileg_ros.ros.stamps import planar_quaternion, split_time_ns, time_ns_of, yaw_of
 
 __all__ = ['WORLD_FRAME', 'float_array', 'time_msg', 'time_ns_of', 'clock_msg',
            'joint_state_msg', 'head_pose_msg', 'yaw_of', 'head_twist_msg', 'forces_msg',
            'forces_from_msg', 'answered_time_ns', 'command_from_serialized',
-           'body_markers_msg']
+           'body_markers_msg', 'body_state']
 
 WORLD_FRAME = 'odom'
 # The label of a link_forces command's one dimension.
@@ -67,6 +68,15 @@ def joint_state_msg(time_ns, names, positions, velocities, efforts, msg=None):
     msg.velocity = float_array(velocities)
     msg.effort = float_array(efforts)
     return msg
+
+
+def body_state(time, joint_msg, pose_msg, twist_msg):
+    """The :class:`~multileg_ros.core.controllers.BodyState` at ``time`` [s] of one stamp's
+    ``joint_states``, ``head_pose`` and ``head_twist`` (rclpy's or rosbags' messages)."""
+    pose, twist = pose_msg.pose, twist_msg.twist
+    return BodyState(time, joint_msg.position, joint_msg.velocity, joint_msg.effort,
+                     (pose.position.x, pose.position.y), yaw_of(pose.orientation),
+                     (twist.linear.x, twist.linear.y), twist.angular.z)
 
 
 def head_pose_msg(time_ns, x, y, yaw, frame_id=WORLD_FRAME, msg=None):

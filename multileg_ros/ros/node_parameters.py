@@ -108,11 +108,14 @@ def default_values(node_name):
     return document[node_name]['ros__parameters']
 
 
-def declare(node, node_name, specs, validate=None, on_change=None):
+def declare(node, node_name, specs, validate=None, on_change=None, defaults=None):
     """Declare ``specs`` on ``node`` with the YAML defaults and install the validating callback.
 
     Parameters
     ----------
+    defaults : dict, optional
+        The defaults to declare with instead of ``config/<node_name>.yaml``'s (parameters
+        that a node learns at start, such as a controller's).
     validate : callable, optional
         ``validate(candidate: dict) -> str or None``: checks that need several values; gets
         the values the node would have after the change.
@@ -127,7 +130,8 @@ def declare(node, node_name, specs, validate=None, on_change=None):
     dict
         The declared values by name.
     """
-    defaults = default_values(node_name)
+    if defaults is None:
+        defaults = default_values(node_name)
     missing = [spec.name for spec in specs if spec.name not in defaults]
     if missing:
         raise KeyError(f'{node_name}.yaml lacks defaults for: {", ".join(missing)}')

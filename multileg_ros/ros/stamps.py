@@ -5,7 +5,7 @@ quaternion), so that the nodes (rclpy's messages) and bag reading (rosbags' mess
 needed) share one arithmetic.  Times are integer nanoseconds.
 """
 
-import math
+from multileg_ros.core.model import planar_quaternion, yaw_of_quaternion
 
 __all__ = ['NANOSECONDS', 'time_ns_of', 'split_time_ns', 'yaw_of', 'planar_quaternion']
 
@@ -24,9 +24,4 @@ def split_time_ns(time_ns):
 
 def yaw_of(orientation):
     """Yaw [rad] of a planar quaternion (a rotation about z)."""
-    return 2.0 * math.atan2(orientation.z, orientation.w)
-
-
-def planar_quaternion(yaw):
-    """``(z, w)`` of the quaternion of a rotation by ``yaw`` [rad] about z."""
-    return math.sin(0.5 * yaw), math.cos(0.5 * yaw)
+    return yaw_of_quaternion(orientation.z, orientation.w)
