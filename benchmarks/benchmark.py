@@ -322,6 +322,124 @@ def bench_fast_mode(duration, n_links, target, executor):
         factor, target, note='real-time factor, step 0.01, nobody subscribed')
 
 
+def start_listener(domain_id):
+    """benchmarks/listener.py on ``domain_id``, once it listens."""
+    listener = subprocess.Popen([sys.executable, str(Path(__file__).parent / 'listener.py'),
+                                 '3.0'], env=ros_environment(domain_id), text=True,
+                                stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+    assert listener.stdout.readline().strip() == 'listening'
+    return listener
+
+
+def publish_floor(n_links, domain_id):
+    """Microseconds of one publish of each message sim_node sends, to a listener in another
+    process: as sim_node builds them now (bytes) and as before (messages)."""
+    import rclpy
+    from rclpy.context import Context
+    from geometry_msgs.msg import PoseStamped, TwistStamped
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    from visualization_msgs.msg import MarkerArray
+    from multileg_ros.ros import conversions
+    from multileg_ros.ros.sim_node import STATE_QOS, CLOCK_QOS
+    from multileg_ros.ros.urdf import joint_names
+    listener = start_listener(domain_id)
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    node = rclpy.create_node('floor', context=context)
+    publishers = {topic: node.create_publisher(kind, topic, qos) for topic, kind, qos in (
+        ('joint_states', JointState, STATE_QOS), ('head_pose', PoseStamped, STATE_QOS),
+        ('head_twist', TwistStamped, STATE_QOS), ('/clock', Clock, CLOCK_QOS),
+        ('body_markers', MarkerArray, 10))}
+    while any(p.get_subscription_count() == 0 for p in publishers.values()):
+        time.sleep(0.05)
+    rng = np.random.default_rng(0)
+    names = joint_names(n_links)
+    angles = rng.normal(size=(3, n_links - 1))
+    endpoints = rng.normal(size=(n_links + 1, 2))
+    joint_bytes = conversions.joint_state_serializer(names)
+    marker_bytes = conversions.body_markers_serializer(n_links + 1)
+    pose_bytes = conversions.head_pose_serializer()
+    twist_bytes = conversions.head_twist_serializer()
+    clock_bytes = conversions.clock_serializer()
+    messages = {'joint_states': JointState(), 'head_pose': PoseStamped(),
+                'head_twist': TwistStamped(), '/clock': Clock()}
+    cases = {
+        'joint_states': lambda k: publishers['joint_states'].publish(joint_bytes.fill(
+            k, position=angles[0], velocity=angles[1], effort=angles[2])),
+        'joint_states (message)': lambda k: publishers['joint_states'].publish(
+            conversions.joint_state_msg(k, names, *angles, messages['joint_states'])),
+        'head_pose': lambda k: publishers['head_pose'].publish(conversions.head_pose_bytes(
+            pose_bytes, k, 1.0, 2.0, 0.3)),
+        'head_twist': lambda k: publishers['head_twist'].publish(conversions.head_twist_bytes(
+            twist_bytes, k, 1.0, 2.0, 0.3)),
+        '/clock': lambda k: publishers['/clock'].publish(clock_bytes.fill(k)),
+        'head_pose (message)': lambda k: publishers['head_pose'].publish(
+            conversions.head_pose_msg(k, 1.0, 2.0, 0.3, msg=messages['head_pose'])),
+        'head_twist (message)': lambda k: publishers['head_twist'].publish(
+            conversions.head_twist_msg(k, 1.0, 2.0, 0.3, msg=messages['head_twist'])),
+        '/clock (message)': lambda k: publishers['/clock'].publish(conversions.clock_msg(
+            k, messages['/clock'])),
+        'body_markers': lambda k: publishers['body_markers'].publish(
+            conversions.body_markers_bytes(marker_bytes, k, endpoints)),
+        'body_markers (message)': lambda k: publishers['body_markers'].publish(
+            conversions.body_markers_msg(k, endpoints)),
+    }
+    costs = {}
+    for name, publish in cases.items():
+        count = 50 if 'markers (message)' in name else 400
+        started = time.perf_counter()
+        for k in range(count):
+            publish(k * 10_000_000)
+        costs[name] = (time.perf_counter() - started) / count * 1e6
+    node.destroy_node()
+    rclpy.shutdown(context=context)
+    listener.send_signal(2)
+    listener.wait(20)
+    return costs
+
+
+def bench_long_bodies(executor):
+    """sim_node free-running (real-time factor 0) at N = 400 and 1000, 100 states and 10
+    marker arrays per simulated second, a listener on every topic in another process: the
+    real-time factor by arrival, and the floor (RK4 alone, one publish of each message)."""
+    import json
+    from multileg_ros.core.simulator import ChainSimulator
+    for n_links, duration, target, domain_id in ((400, 20.0, 60, 94), (1000, 10.0, 30, 95)):
+        sim = ChainSimulator(ChainParameters(n_links=n_links), 0.01)
+        sim.advance(10)
+        rk4_ms = median_time(lambda: sim.advance(100), 5) * 1e3
+        costs = publish_floor(n_links, domain_id)
+        per_second_ms = rk4_ms + 1e-3 * (100 * sum(costs[t] for t in (
+            'joint_states', 'head_pose', 'head_twist', '/clock')) + 10 * costs['body_markers'])
+        label = f'N = {n_links}'
+        row(f'floor {label}: RK4, 1 s simulated (100 steps)', '', None, rk4_ms, 'ms')
+        for name in ('joint_states', 'body_markers'):
+            row(f'floor {label}: publish {name}', 'a message (before)',
+                costs[f'{name} (message)'], costs[name], 'us',
+                note='serialized once, numbers rewritten in the bytes')
+        small = ('head_pose', 'head_twist', '/clock')
+        row(f'floor {label}: publish pose, twist, clock', 'messages (before)',
+            sum(costs[f'{t} (message)'] for t in small), sum(costs[t] for t in small), 'us',
+            note='the three together')
+        listener = start_listener(domain_id)
+        run = subprocess.run([str(BIN / 'sim_node'), '--ros-args', '-p', 'real_time_factor:=0.0',
+                              '-p', f'duration:={duration}', '-p', f'n_links:={n_links}',
+                              '-p', 'marker_rate:=10.0', '-p', 'wait_for_subscribers:=1'],
+                             env=ros_environment(domain_id, executor), capture_output=True,
+                             text=True, timeout=900)
+        heard = json.loads(listener.communicate(timeout=120)[0].strip().splitlines()[-1])
+        counts = heard['counts']
+        factor = duration / (heard['last'] - heard['first'])
+        expected = int(round(duration * 100)) + 1
+        row(f'sim_node N = {n_links}, a listener on every topic', 'floor: RK4 + publishes',
+            1e3 / per_second_ms, factor, 'x', factor, target,
+            note=f'real-time factor by arrival ({executor}); arrived: joint_states '
+                 f'{counts["joint_states"]}/{expected}, markers {counts["body_markers"]}/'
+                 f'{int(duration * 10) + 1}, /clock {counts["/clock"]}; sim_node exit '
+                 f'{run.returncode}')
+
+
 def bench_publish_jitter(seconds, executor):
     """99th percentile of |receive interval - 1 ms| of joint_states at 1 kHz, real time."""
     import rclpy
@@ -473,6 +591,8 @@ def main():
     parser.add_argument('--animate-only', action='store_true', help='only the animation row')
     parser.add_argument('--closed-loop-only', action='store_true',
                         help='only the closed-loop rows')
+    parser.add_argument('--long-bodies-only', action='store_true',
+                        help='only the rows of long bodies (N = 400 and 1000)')
     args = parser.parse_args()
     print(f'machine: {os.cpu_count()} cores, {platform.machine()}, Python '
           f'{platform.python_version()}; numpy {np.__version__}, scipy {scipy.__version__}, '
@@ -490,6 +610,9 @@ def main():
     if args.closed_loop_only:
         bench_closed_loop()
         return
+    if args.long_bodies_only:
+        bench_long_bodies('single')
+        return
     if not args.ros_only:
         bench_rhs(args.quick)
         bench_reproduction_integration(args.full)
@@ -502,7 +625,7 @@ def main():
         for executor in EXECUTORS:
             bench_lock_step(60.0 if args.full else 20.0, executor)
             bench_fast_mode(60.0, 10, 50, executor)
-            bench_fast_mode(10.0, 1000, None, executor)
+            bench_long_bodies(executor)
             bench_publish_jitter(10.0, executor)
         bench_flood()
         bench_animate()

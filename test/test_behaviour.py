@@ -9,7 +9,10 @@ numeric stack recorded), and its metrics.json; ``multileg reproduce``'s metrics.
 sweep's CSV table; ``multileg critical`` with a bracket (value, type and mode).  The last
 three differ in the last bits between numeric stacks (numpy, scipy, numba), so they are
 recorded per stack and compared byte for byte on a recorded stack; on another one they must
-agree to 1e-9 with the first stack in the record.
+agree to 1e-9 with the first stack in the record.  On some stacks they also differ with the
+CPU that numba compiles for (numba 0.59's LLVM vectorises by the CPU's features): a record
+made on one CPU (``per_cpu``, keyed by stack and numba's host CPU name) is then compared on
+that CPU, and agrees with the stack's first record to 1e-9, which --write checks.
 """
 
 import hashlib
@@ -56,6 +59,18 @@ def bag_digests(bag):
 
 def numeric_stack():
     return f'numpy {np.__version__}, scipy {scipy.__version__}, numba {numba.__version__}'
+
+
+def stack_on_this_cpu():
+    import llvmlite.binding
+    return f'{numeric_stack()} on {llvmlite.binding.get_host_cpu_name()}'
+
+
+def assert_close(outputs, expected):
+    assert sorted(outputs) == sorted(expected)
+    for name, text in outputs.items():
+        np.testing.assert_allclose(numbers(text), numbers(expected[name]), rtol=1e-9,
+                                   atol=1e-12, err_msg=name)
 
 
 def reproduce(out):
@@ -111,16 +126,16 @@ def test_bags_equal_those_recorded_before(case, tmp_path):
 
 @pytest.mark.parametrize('case', sorted(PER_STACK))
 def test_outputs_equal_those_recorded_before(case, tmp_path):
-    stacks = json.loads(REFERENCE.read_text())['per_stack']
+    reference = json.loads(REFERENCE.read_text())
+    stacks, per_cpu = reference['per_stack'], reference.get('per_cpu', {})
     outputs = PER_STACK[case](tmp_path)
-    if numeric_stack() in stacks:
+    if stack_on_this_cpu() in per_cpu:
+        assert outputs == per_cpu[stack_on_this_cpu()][case]
+        assert_close(outputs, stacks[numeric_stack()][case])
+    elif numeric_stack() in stacks:
         assert outputs == stacks[numeric_stack()][case]
     else:
-        expected = next(iter(stacks.values()))[case]
-        assert sorted(outputs) == sorted(expected)
-        for name, text in outputs.items():
-            np.testing.assert_allclose(numbers(text), numbers(expected[name]), rtol=1e-9,
-                                       atol=1e-12, err_msg=name)
+        assert_close(outputs, next(iter(stacks.values()))[case])
 
 
 if __name__ == '__main__':
@@ -135,7 +150,14 @@ if __name__ == '__main__':
             with tempfile.TemporaryDirectory() as directory:
                 outputs = case(Path(directory))
             if recorded.get(name, outputs) != outputs:
-                raise SystemExit(f'{name} differs from its record on another stack')
+                if cases is SAME_ON_EVERY_STACK:
+                    raise SystemExit(f'{name} differs from its record on another stack')
+                # The stack's record, made on another CPU: this CPU's, if it agrees to 1e-9.
+                assert_close(outputs, recorded[name])
+                reference.setdefault('per_cpu', {}).setdefault(stack_on_this_cpu(), {})[
+                    name] = outputs
+                print(name, 'recorded for', stack_on_this_cpu(), flush=True)
+                continue
             recorded[name] = outputs
             print(name, 'recorded', flush=True)
     REFERENCE.parent.mkdir(exist_ok=True)

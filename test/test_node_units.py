@@ -256,3 +256,50 @@ def test_a_controller_sees_offline_what_the_node_reads_from_the_messages():
     assert (from_messages.head_yaw, from_messages.head_yaw_rate) == (offline.head_yaw,
                                                                      offline.head_yaw_rate)
     assert np.abs(offline.q - sim.q).max() < 1e-12  # what the topics carry is the state
+
+
+@pytest.mark.parametrize('n_links', [10, 1000])
+def test_serialized_states_are_the_messages_they_stand_for(n_links):
+    """sim_node publishes its states as bytes serialized once and refilled: they hold the
+    messages of the message-building functions, and are the bytes a bag records of them
+    (rosbags' serialization, padding zeroed)."""
+    from rclpy.serialization import deserialize_message
+    from rosbags.typesys import get_typestore
+    from sensor_msgs.msg import JointState
+    from visualization_msgs.msg import MarkerArray
+    from multileg_ros.ros.distributions import bag_format, running_distribution
+    from multileg_ros.ros.urdf import joint_names, link_names
+    store = get_typestore(bag_format(running_distribution()).typestore)
+    rng = np.random.default_rng(n_links)
+    stamp = 12_345_678_901_234
+    positions, velocities, efforts = rng.normal(size=(3, n_links - 1))
+    forces, endpoints = rng.normal(size=n_links), rng.normal(size=(n_links + 1, 2))
+    cases = [
+        (conversions.joint_state_serializer(joint_names(n_links)).fill(
+            stamp, position=positions, velocity=velocities, effort=efforts),
+         conversions.joint_state_msg(stamp, joint_names(n_links), positions, velocities,
+                                     efforts), 'sensor_msgs/msg/JointState'),
+        (conversions.joint_state_serializer(link_names(n_links), ('effort',)).fill(
+            stamp, effort=forces),
+         conversions.joint_state_msg(stamp, link_names(n_links), (), (), forces),
+         'sensor_msgs/msg/JointState'),
+        (conversions.body_markers_bytes(conversions.body_markers_serializer(n_links + 1),
+                                        stamp, endpoints),
+         conversions.body_markers_msg(stamp, endpoints), 'visualization_msgs/msg/MarkerArray'),
+        (conversions.head_pose_bytes(conversions.head_pose_serializer(), stamp, 1.5, -2.5, 3.0),
+         conversions.head_pose_msg(stamp, 1.5, -2.5, 3.0), 'geometry_msgs/msg/PoseStamped'),
+        (conversions.head_twist_bytes(conversions.head_twist_serializer('map'), stamp, 0.5, 2.0,
+                                      -0.25),
+         conversions.head_twist_msg(stamp, 0.5, 2.0, -0.25, 'map'),
+         'geometry_msgs/msg/TwistStamped'),
+        (conversions.clock_serializer().fill(stamp), conversions.clock_msg(stamp),
+         'rosgraph_msgs/msg/Clock'),
+    ]
+    for data, message, name in cases:
+        # Through serialize_message too: a message's float32 fields hold Python floats.
+        assert deserialize_message(data, type(message)) == deserialize_message(
+            serialize_message(message), type(message))
+        assert data == bytes(store.serialize_cdr(store.deserialize_cdr(data, name), name))
+    assert len(cases[2][0]) > 48 * n_links  # both markers' points are in the bytes
+    assert isinstance(deserialize_message(cases[0][0], JointState), JointState)
+    assert len(deserialize_message(cases[2][0], MarkerArray).markers[1].points) == n_links + 1

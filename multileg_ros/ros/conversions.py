@@ -26,7 +26,9 @@ from multileg_ros.ros.stamps import planar_quaternion, split_time_ns, time_ns_of
 __all__ = ['WORLD_FRAME', 'float_array', 'time_msg', 'time_ns_of', 'clock_msg',
            'joint_state_msg', 'head_pose_msg', 'yaw_of', 'head_twist_msg', 'forces_msg',
            'forces_from_msg', 'answered_time_ns', 'command_from_serialized',
-           'body_markers_msg', 'body_state']
+           'body_markers_msg', 'body_state', 'SerializedMessage', 'joint_state_serializer',
+           'body_markers_serializer', 'body_markers_bytes', 'head_pose_serializer',
+           'head_pose_bytes', 'head_twist_serializer', 'head_twist_bytes', 'clock_serializer']
 
 WORLD_FRAME = 'odom'
 # The label of a link_forces command's one dimension.
@@ -149,6 +151,209 @@ def command_from_serialized(raw, n_links, max_force=math.inf):
     except Exception as error:  # rmw raises its own kinds on malformed CDR
         raise ValueError(f'not a Float64MultiArray ({str(error).split(",")[0]})') from None
     return forces_from_msg(msg, n_links, max_force), answered_time_ns(msg)
+
+
+def canonical_bytes(data, message_type):
+    """The bytes the publish path sends for the message that ``data`` (rclpy's
+    ``serialize_message``) holds: serialized again by rosbags, whose bytes are those a bag
+    records (``serialize_message`` leaves the padding, and at times a few bytes past the end,
+    as it finds the memory).  Checked to hold the same message.
+
+    Raises
+    ------
+    RuntimeError
+        When rosbags' definition of the type is not the running distribution's.
+    """
+    from rclpy.serialization import deserialize_message
+    from rosbags.typesys import get_typestore
+    from multileg_ros.ros.distributions import bag_format, running_distribution
+    store = get_typestore(bag_format(running_distribution()).typestore)
+    package, kind = message_type.__module__.split('.')[:2]
+    name = f'{package}/{kind.lstrip("_")}/{message_type.__name__}'
+    message = None
+    for end in range(len(data), max(4, len(data) - 64), -1):
+        try:
+            message = store.deserialize_cdr(data[:end], name)
+            break
+        except Exception:  # rosbags' SerdeError (or IndexError) on a length that misfits
+            continue
+    if message is None:
+        raise RuntimeError(f'rosbags cannot read the serialization of {name}')
+    canonical = bytes(store.serialize_cdr(message, name))
+    if deserialize_message(canonical, message_type) != deserialize_message(data, message_type):
+        raise RuntimeError(f'the serialization of {name} by rosbags is not rclpy\'s')
+    return canonical
+
+
+class SerializedMessage:
+    """A message serialized once by rclpy, whose stamps and float arrays are rewritten in the
+    bytes for each publish: the bytes rclpy would serialize for the same values, without a
+    Python object per element (a body of 1000 links has 2997 joint values and 2002 marker
+    points per state).
+
+    Parameters
+    ----------
+    template : message
+        With every array at its final length.  Its stamps and arrays are found by filling
+        them with marker values and looking for those in the serialized bytes.
+    stamps : list of callables
+        ``stamp(msg)``: each ``builtin_interfaces/Time`` of the message to rewrite.
+    arrays : dict
+        ``{name: (set_marker, width)}``: ``set_marker(msg, values)`` writes ``values`` (a
+        float array of ``length * width``) into the template where the array ``name`` goes;
+        in the bytes the array is then ``length`` rows of ``width`` doubles.
+    """
+
+    def __init__(self, template, stamps, arrays):
+        from rclpy.serialization import serialize_message
+        for index, stamp in enumerate(stamps):
+            stamp(template).sec, stamp(template).nanosec = 0x5EC0_0000 + index, 0x0DEC_0000
+        self.array_offsets = {}
+        markers = {}
+        for number, (name, (set_marker, width)) in enumerate(arrays.items()):
+            length = set_marker(template, None)
+            values = (np.arange(length * width) + 1.0) * (1.0 + 2.0 ** -40) + 1e6 * (number + 1)
+            set_marker(template, values)
+            markers[name] = (values, width)
+        self.template = canonical_bytes(serialize_message(template), type(template))
+        self._buffer = None
+        order = '<' if self.template[1] == 1 else '>'
+        self.order = order
+        self.stamp_offsets = [self._find(np.array([0x5EC0_0000 + index, 0x0DEC_0000],
+                                                  dtype=f'{order}u4'), 'a stamp')
+                              for index in range(len(stamps))]
+        for name, (values, width) in markers.items():
+            offset = self._find(values.astype(f'{order}f8'), name) if len(values) else 0
+            self.array_offsets[name] = (offset, len(values) // width, width)
+
+    def _find(self, values, what):
+        offset = self.template.find(values.tobytes())
+        if offset < 0 or self.template.find(values.tobytes(), offset + 1) >= 0:
+            raise RuntimeError(f'{what} is not once in the serialized template')
+        return offset
+
+    def fill(self, time_ns, **arrays):
+        """The message's bytes with every stamp at ``time_ns`` and the ``arrays`` (by name,
+        each ``(length, width)`` or flat) in place; an array not given keeps its last
+        values."""
+        if self._buffer is None:
+            self._buffer = bytearray(self.template)
+            self._stamps = [np.frombuffer(self._buffer, f'{self.order}u4', 2, offset)
+                            for offset in self.stamp_offsets]
+            self._arrays = {name: np.frombuffer(self._buffer, f'{self.order}f8',
+                                                length * width, offset)
+                            for name, (offset, length, width) in self.array_offsets.items()}
+        seconds, nanoseconds = split_time_ns(time_ns)
+        for stamp in self._stamps:
+            stamp[0], stamp[1] = seconds & 0xFFFFFFFF, nanoseconds
+        for name, values in arrays.items():
+            view = self._arrays[name]
+            if view.size:
+                view[:] = np.asarray(values, dtype=float).reshape(-1)
+        return bytes(self._buffer)
+
+
+def joint_state_serializer(names, fields=('position', 'velocity', 'effort')):
+    """A :class:`SerializedMessage` of ``sensor_msgs/JointState`` for ``names``, filled with
+    the arrays ``fields`` (each as long as ``names``; the others stay empty): the bytes of
+    :func:`joint_state_msg`."""
+    count = len(names)
+    template = JointState(name=list(names))
+
+    def field(name):
+        def set_marker(msg, values):
+            if values is not None:
+                setattr(msg, name, float_array(values))
+            return count
+        return set_marker
+
+    return SerializedMessage(template, [lambda msg: msg.header.stamp],
+                             {name: (field(name), 1) for name in fields})
+
+
+def _field_setter(path, count):
+    """``set_marker`` of :class:`SerializedMessage` for ``count`` doubles of the fields
+    ``path`` (e.g. ``('pose', 'position', ('x', 'y', 'z'))``)."""
+    *parents, names = path
+
+    def set_marker(msg, values):
+        if values is not None:
+            target = msg
+            for parent in parents:
+                target = getattr(target, parent)
+            for name, value in zip(names, values):
+                setattr(target, name, float(value))
+        return count
+    return set_marker
+
+
+def head_pose_serializer(frame_id=WORLD_FRAME):
+    """A :class:`SerializedMessage` of :func:`head_pose_msg`: fill it with ``pose``, the
+    position and orientation ``(x, y, 0, 0, 0, z, w)``."""
+    template = PoseStamped()
+    template.header.frame_id = frame_id
+    return SerializedMessage(template, [lambda msg: msg.header.stamp], {
+        'position': (_field_setter(('pose', 'position', ('x', 'y', 'z')), 3), 1),
+        'orientation': (_field_setter(('pose', 'orientation', ('x', 'y', 'z', 'w')), 4), 1)})
+
+
+def head_pose_bytes(serializer, time_ns, x, y, yaw):
+    """The bytes of :func:`head_pose_msg` from its :func:`head_pose_serializer`."""
+    z, w = planar_quaternion(yaw)
+    return serializer.fill(time_ns, position=(x, y, 0.0), orientation=(0.0, 0.0, z, w))
+
+
+def head_twist_serializer(frame_id=WORLD_FRAME):
+    """A :class:`SerializedMessage` of :func:`head_twist_msg`: fill it with ``linear`` and
+    ``angular`` (3 each)."""
+    template = TwistStamped()
+    template.header.frame_id = frame_id
+    return SerializedMessage(template, [lambda msg: msg.header.stamp], {
+        'linear': (_field_setter(('twist', 'linear', ('x', 'y', 'z')), 3), 1),
+        'angular': (_field_setter(('twist', 'angular', ('x', 'y', 'z')), 3), 1)})
+
+
+def head_twist_bytes(serializer, time_ns, vx, vy, yaw_rate):
+    """The bytes of :func:`head_twist_msg` from its :func:`head_twist_serializer`."""
+    return serializer.fill(time_ns, linear=(vx, vy, 0.0), angular=(0.0, 0.0, yaw_rate))
+
+
+def clock_serializer():
+    """A :class:`SerializedMessage` of :func:`clock_msg` (its stamp only)."""
+    return SerializedMessage(Clock(), [lambda msg: msg.clock], {})
+
+
+def body_markers_serializer(n_points, frame_id=WORLD_FRAME, width=0.1):
+    """A :class:`SerializedMessage` of :func:`body_markers_msg` for ``n_points`` points: fill
+    it with ``points``, ``(n_points, 3)``."""
+    template = body_markers_msg(0, np.zeros((n_points, 2)), frame_id, width)
+    for marker in template.markers:
+        marker.header.stamp = Time()  # one stamp object each, to be told apart
+
+    def set_marker(msg, values):
+        if values is not None:
+            rows = np.asarray(values).reshape(-1, 3)
+            # Both markers draw the same points: the line strip's are the ones filled, the
+            # spheres' take a copy of them (see body_markers_bytes).
+            msg.markers[0].points = [Point(x=x, y=y, z=z) for x, y, z in rows]
+        return n_points
+
+    def set_joint_marker(msg, values):
+        if values is not None:
+            rows = np.asarray(values).reshape(-1, 3)
+            msg.markers[1].points = [Point(x=x, y=y, z=z) for x, y, z in rows]
+        return n_points
+
+    return SerializedMessage(template, [lambda msg: msg.markers[0].header.stamp,
+                                        lambda msg: msg.markers[1].header.stamp],
+                             {'body': (set_marker, 3), 'joints': (set_joint_marker, 3)})
+
+
+def body_markers_bytes(serializer, time_ns, endpoints):
+    """The serialized body markers of ``endpoints`` ``(N+1, 2)`` (z = 0)."""
+    points = np.zeros((len(endpoints), 3))
+    points[:, :2] = endpoints
+    return serializer.fill(time_ns, body=points, joints=points)
 
 
 def body_markers_msg(time_ns, endpoints, frame_id=WORLD_FRAME, width=0.1):

@@ -168,9 +168,16 @@ class SimNode(Node):
         publishers['robot_description'].publish(String(data=chain_urdf(params)))
         self.description_pub = publishers['robot_description']
         self.clock_pub = publishers.get('/clock')
-        # One message per topic, refilled before each publish.
-        self.joint_msg, self.applied_msg = JointState(), JointState()
-        self.pose_msg, self.twist_msg, self.clock_msg = PoseStamped(), TwistStamped(), Clock()
+        # One message per topic, serialized once; before each publish its stamps and numbers
+        # are rewritten in the bytes (no Python object per joint or marker point).
+        self.joint_bytes = conversions.joint_state_serializer(self.joint_names)
+        self.link_names = link_names(params.n_links)
+        self.applied_bytes = conversions.joint_state_serializer(self.link_names, ('effort',))
+        self.marker_bytes = conversions.body_markers_serializer(params.n_links + 1,
+                                                                self.frame_id)
+        self.pose_bytes = conversions.head_pose_serializer(self.frame_id)
+        self.twist_bytes = conversions.head_twist_serializer(self.frame_id)
+        self.clock_bytes = conversions.clock_serializer()
         # Serialized commands: a callback costs the same whatever a sender puts in them.  In
         # lock-step a command drives the next steps at once; otherwise the executor never
         # wakes for one: each tick takes the newest from the reader (of depth 1), so a flood
@@ -186,7 +193,6 @@ class SimNode(Node):
         self.rejected_commands = 0
         self.accepted_commands = 0
         self.stale_answers = 0
-        self.link_names = link_names(params.n_links)
         self.published_states = 0
         self.published_applied = 0
         self.published_clock = 0
@@ -401,23 +407,23 @@ class SimNode(Node):
         sim = self.sim
         stamp = self._stamp_ns()
         positions, velocities, efforts = sim.joint_readout()
-        self.joint_pub.publish(conversions.joint_state_msg(
-            stamp, self.joint_names, positions, velocities, efforts, self.joint_msg))
-        self.pose_pub.publish(conversions.head_pose_msg(
-            stamp, *sim.head_pose(), frame_id=self.frame_id, msg=self.pose_msg))
-        self.twist_pub.publish(conversions.head_twist_msg(
-            stamp, *sim.head_velocity(), frame_id=self.frame_id, msg=self.twist_msg))
+        self.joint_pub.publish(self.joint_bytes.fill(stamp, position=positions,
+                                                     velocity=velocities, effort=efforts))
+        self.pose_pub.publish(conversions.head_pose_bytes(self.pose_bytes, stamp,
+                                                          *sim.head_pose()))
+        self.twist_pub.publish(conversions.head_twist_bytes(self.twist_bytes, stamp,
+                                                            *sim.head_velocity()))
         if markers:
-            self.marker_pub.publish(conversions.body_markers_msg(stamp, sim.link_endpoints(),
-                                                                 self.frame_id))
+            self.marker_pub.publish(conversions.body_markers_bytes(
+                self.marker_bytes, stamp, sim.link_endpoints()))
         if not self.lock_step:
             self._publish_clock()
 
     def _publish_applied_forces(self):
         """The force held from now on, stamped: the record that makes a bag's power exact."""
         self.published_applied += 1
-        self.applied_pub.publish(conversions.joint_state_msg(
-            self._stamp_ns(), self.link_names, (), (), self.sim.forces, self.applied_msg))
+        self.applied_pub.publish(self.applied_bytes.fill(self._stamp_ns(),
+                                                         effort=self.sim.forces))
 
     def drain(self, timeout_s=5.0):
         """Wait until subscribers have acknowledged what was published (before exiting)."""
@@ -435,7 +441,7 @@ class SimNode(Node):
     def _publish_clock(self):
         if self.clock_pub is not None:
             self.published_clock += 1
-            self.clock_pub.publish(conversions.clock_msg(self._stamp_ns(), self.clock_msg))
+            self.clock_pub.publish(self.clock_bytes.fill(self._stamp_ns()))
 
 
 def main(args=None):
