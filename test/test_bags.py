@@ -111,23 +111,32 @@ def finish(process, timeout):
         raise
 
 
-def run_lock_step_recording(tmp_path, domain_id, gait, duration, perturbation,
-                            steps_per_command=5):
-    bag = tmp_path / gait
-    recorder = start_recorder(bag, domain_id, label=gait, use_sim_time=True)
+def lock_step_recording(bag, domain_id, label, duration, perturbation, driver,
+                        driver_parameters, steps_per_command=5):
+    """A lock-step bag of sim_node driven by ``driver`` (gait_node or controller_node);
+    returns sim_node's and the driver's output."""
+    recorder = start_recorder(bag, domain_id, label=label, use_sim_time=True)
     sim = start_console_script('sim_node', {
         'lock_step': True, 'duration': duration, 'steps_per_command': steps_per_command,
         'publish_rate': 100.0 / steps_per_command, 'wait_for_subscribers': 1,
         'perturbation': perturbation}, domain_id)
-    gait_node = start_console_script('gait_node', {'gait': gait, 'lock_step': True},
-                                     domain_id)
+    driving = start_console_script(driver, {'lock_step': True, **driver_parameters},
+                                   domain_id)
     try:
         sim_output = finish(sim, 300)
     finally:
-        gait_status, gait_log = stop(gait_node)
+        driver_status, driver_log = stop(driving)
         recorder_status, recorder_log = stop(recorder)
-    assert (sim.returncode, gait_status, recorder_status) == (0, 0, 0), (
-        sim_output + gait_log + recorder_log)
+    assert (sim.returncode, driver_status, recorder_status) == (0, 0, 0), (
+        sim_output + driver_log + recorder_log)
+    return sim_output, driver_log
+
+
+def run_lock_step_recording(tmp_path, domain_id, gait, duration, perturbation,
+                            steps_per_command=5):
+    bag = tmp_path / gait
+    sim_output, _ = lock_step_recording(bag, domain_id, gait, duration, perturbation,
+                                        'gait_node', {'gait': gait}, steps_per_command)
     return bag, sim_output
 
 

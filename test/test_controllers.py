@@ -12,8 +12,8 @@ from multileg_ros.core.gaits import make_gait
 from multileg_ros.core.model import ChainParameters
 from multileg_ros.core.simulation import simulate
 from multileg_ros.ros.bags import read_run
-from ros_helpers import BIN, fresh_domain_id, start_console_script, stop
-from test_bags import finish, start_recorder
+from ros_helpers import BIN, fresh_domain_id
+from test_bags import lock_step_recording
 
 HEAD_SPEED = 'multileg_ros.controllers.head_speed:HeadSpeedPI'
 PHASE_FEEDBACK = 'multileg_ros.controllers.phase_feedback:PhaseFeedbackGait'
@@ -28,8 +28,8 @@ def multileg(*args):
 
 @pytest.mark.parametrize('gait', ['direct', 'retrograde'])
 @pytest.mark.parametrize('compiled', [False, True], ids=['python', 'compiled'])
-def test_phase_feedback_without_feedback_is_the_held_open_loop_wave_bit_for_bit(gait,
-                                                                                 compiled):
+def test_phase_feedback_without_feedback_is_the_held_open_loop_wave_bit_for_bit(
+        gait, compiled):
     open_loop = simulate(PARAMS, make_gait(gait), 60.0, method='rk4', step=0.01,
                          hold_interval=0.05, output_interval=0.05, perturbation=1e-3)
     lag = make_gait(gait).phase_lag
@@ -82,8 +82,8 @@ def test_the_compiled_form_is_the_python_method(spec, values):
     (2, 'at t = 1 returned a bad command: force 1 of 10 is nan'),
     (3, 'at t = 1 returned a bad command: force on link 1 is 1e+06, beyond max_force 2000'),
 ], ids=['raises', 'short', 'nan', 'beyond'])
-def test_a_bad_command_ends_the_offline_run_in_one_line_keeping_the_samples(tmp_path, mode,
-                                                                           what):
+def test_a_bad_command_ends_the_offline_run_in_one_line_keeping_the_samples(
+        tmp_path, mode, what):
     result = multileg('simulate', '--controller', FAILING, '--set', f'mode={mode}',
                       '--t-end', '5', '--out', tmp_path)
     assert result.returncode == 2
@@ -103,31 +103,20 @@ def test_a_bad_command_ends_the_offline_run_in_one_line_keeping_the_samples(tmp_
     (['--controller', PHASE_FEEDBACK, '--gait', 'direct'], 'not both'),
 ], ids=['module', 'class', 'parameter', 'gait-parameter', 'period', 'both'])
 def test_a_bad_controller_is_refused_in_one_line(tmp_path, arguments, message):
-    result = multileg('simulate', *arguments, '--t-end', '1', '--out', tmp_path)
+    result = multileg('simulate', *arguments, '--t-end', '1', '--out', tmp_path / 'out')
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith('multileg: error: ') and message in lines[0]
+    assert not (tmp_path / 'out').exists()  # refused before anything was written
 
 
 def lock_step_controller_run(tmp_path, spec, values, duration, perturbation):
     """A lock-step bag of sim_node driven by controller_node; ``(bag, controller log)``."""
-    domain_id = fresh_domain_id()
     bag = tmp_path / 'bag'
-    recorder = start_recorder(bag, domain_id, label='closed loop', use_sim_time=True)
-    sim = start_console_script('sim_node', {
-        'lock_step': True, 'duration': duration, 'steps_per_command': 5,
-        'publish_rate': 20.0, 'wait_for_subscribers': 1, 'perturbation': perturbation},
-        domain_id)
-    controller = start_console_script('controller_node', {
-        'controller': spec, 'lock_step': True, 'use_sim_time': True, **values}, domain_id)
-    try:
-        sim_output = finish(sim, 300)
-    finally:
-        controller_status, controller_log = stop(controller)
-        recorder_status, recorder_log = stop(recorder)
-    assert (sim.returncode, controller_status, recorder_status) == (0, 0, 0), (
-        sim_output + controller_log + recorder_log)
-    return bag, controller_log
+    _, log = lock_step_recording(bag, fresh_domain_id(), 'closed loop', duration, perturbation,
+                                 'controller_node', {'controller': spec, 'use_sim_time': True,
+                                                     **values})
+    return bag, log
 
 
 @pytest.mark.parametrize('spec, values', [(HEAD_SPEED, {'target_speed': 1.9}),

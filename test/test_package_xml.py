@@ -72,7 +72,8 @@ def test_the_resolver_reads_rosdeps_rules(rule, codename, expected):
 MODULE_KEYS = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'numba': 'python3-numba',
                'matplotlib': 'python3-matplotlib', 'yaml': 'python3-yaml',
                'rosbags': 'python3-rosbags-pip', 'pytest': 'python3-pytest',
-               'yourdfpy': 'python3-yourdfpy-pip', 'PIL': 'python3-pil'}
+               'yourdfpy': 'python3-yourdfpy-pip', 'PIL': 'python3-pil',
+               'llvmlite': 'python3-numba'}  # numba's own compiler, which it brings
 # No rosdep key: pip-installed where wanted (docs/install.md says so), imported only where used.
 WITHOUT_KEY = {'vermin': 'the Python-version check of test_compat.py',
                'dask': 'multileg sweep --engine dask',

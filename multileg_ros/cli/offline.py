@@ -49,11 +49,10 @@ def cmd_reproduce(args):
     return 0
 
 
-def run_controller_from_args(args):
-    """The closed-loop run of ``--controller`` with the integration options of ``args`` (RK4
-    at ``--step``), timed on stderr: ``(controller, body, ClosedLoopRun)``."""
+def run_controller_from_args(args, controller, params):
+    """The closed-loop run of ``controller`` on ``params`` with the integration options of
+    ``args`` (RK4 at ``--step``), timed on stderr: a ``ClosedLoopRun``."""
     from multileg_ros.core.controllers import run_controller
-    controller, params = controller_and_body(args)
     form = args.form == 'compiled'
     if form and controller.compiled_command is None:
         raise UsageError(f'{controller.name} has no compiled form; use --form python')
@@ -63,7 +62,7 @@ def run_controller_from_args(args):
                                  args.seed, args.max_force, compiled=form)
     except ValueError as error:
         raise UsageError(str(error)) from None
-    return controller, params, run
+    return run
 
 
 def _save_trajectory(out_dir, result, params):
@@ -76,9 +75,19 @@ def cmd_simulate(args):
     if (args.gait is None) == (args.controller is None):
         raise UsageError('give --gait or --controller, not '
                          + ('both' if args.gait else 'neither'))
+    # Every argument is checked before the output directory is made.
+    if args.controller is not None:
+        from multileg_ros.core.controllers import steps_per_command
+        controller, params = controller_and_body(args)
+        try:
+            steps_per_command(controller, args.step)
+        except ValueError as error:
+            raise UsageError(str(error)) from None
+    else:
+        params, gait = body_and_gait(args, args.gait)
     out_dir = prepare_out_dir(args.out)
     if args.controller is not None:
-        _, params, run = run_controller_from_args(args)
+        run = run_controller_from_args(args, controller, params)
         result = run.result
         if run.error is not None:
             _save_trajectory(out_dir, result, params)
@@ -87,7 +96,6 @@ def cmd_simulate(args):
             raise UsageError(str(run.error))
         label = result.label
     else:
-        params, gait = body_and_gait(args, args.gait)
         result = simulate_from_args(params, gait, args)
         label = args.gait
     metrics = {label: analysis.result_metrics(result, args.threshold)}

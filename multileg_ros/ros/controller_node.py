@@ -11,7 +11,7 @@ offline run of :func:`multileg_ros.core.controllers.run_controller`, number for 
 
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -19,17 +19,15 @@ from std_msgs.msg import Float64MultiArray
 from multileg_ros.core.controllers import (checked_command, ControllerError, load_controller,
                                            steps_per_command)
 from multileg_ros.ros import conversions, node_parameters
+# A controller drives sim_node as a gait does: its commands and ticks are offered alike.
+from multileg_ros.ros.gait_node import COMMAND_QOS, LOCK_STEP_CLOCK_QOS
 from multileg_ros.ros.interfaces import (create_publishers, PUBLISHES, SUBSCRIBES,
                                          topic_named, TopicSpec)
 from multileg_ros.ros.node_main import run_node, STEADY_CLOCK
 from multileg_ros.ros.node_parameters import ParameterSpec
 
 NODE_NAME = 'controller_node'
-COMMAND_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 STATE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-LOCK_STEP_CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
 STATE_TOPICS = ('joint_states', 'head_pose', 'head_twist')
 # States of this many stamps wait for the rest of their messages; older ones are dropped.
 KEPT_STAMPS = 50
