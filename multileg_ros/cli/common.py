@@ -192,29 +192,16 @@ def controller_and_body(args):
     """The controller of ``--controller`` and the body of the model options, with the
     ``--set`` values: a controller parameter's name sets it, any other names a body
     parameter (in the study vocabulary)."""
-    from multileg_ros.core.controllers import controller_class
-    from multileg_ros.core.study_parameters import BODY_PARAMETERS, canonical
+    from multileg_ros.core.controllers import controller_class, resolve_parameter
     try:
         chosen = controller_class(args.controller)
         controller_values, body_values = {}, {}
         for text in getattr(args, 'set', None) or ():
             name, separator, value = text.partition('=')
-            name = name.strip()
             if not separator:
                 raise ValueError(f'--set {text!r}: give NAME=VALUE')
-            target = controller_values
-            if name not in chosen.parameters:
-                try:
-                    name = canonical(name)
-                except ValueError:
-                    raise ValueError(f'unknown parameter {name!r}: {chosen.__name__} has '
-                                     f'{", ".join(chosen.parameters) or "none"}, the body '
-                                     f'{", ".join(BODY_PARAMETERS)}') from None
-                if name not in chosen.parameters:
-                    if name not in BODY_PARAMETERS:
-                        raise ValueError(f'{name} is a gait parameter; {chosen.__name__} has '
-                                         + (', '.join(chosen.parameters) or 'none'))
-                    target = body_values
+            name, of_controller = resolve_parameter(name, chosen)
+            target = controller_values if of_controller else body_values
             if name in target:
                 raise ValueError(f'{name} is set twice')
             target[name] = finite_float(value) if name != 'n_links' else int(value)

@@ -45,10 +45,10 @@ def cmd_controller_sweep(args):
     from multileg_ros.core.controllers import controller_class
     try:
         chosen = controller_class(args.controller)
-        axes = [sweep.parse_controller_axis(text, chosen.parameters) for text in args.axis]
+        axes = [sweep.parse_controller_axis(text, chosen) for text in args.axis]
         fixed = {}
         for text in args.set or ():
-            name, values = sweep.parse_controller_axis(text, chosen.parameters)
+            name, values = sweep.parse_controller_axis(text, chosen)
             if len(values) != 1:
                 raise ValueError(f'--set {text!r}: one value')
             fixed[name] = values[0]

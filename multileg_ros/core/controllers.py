@@ -37,7 +37,7 @@ from multileg_ros.core.simulator import ChainSimulator, validate_forces
 
 __all__ = ['BodyState', 'Controller', 'ControllerError', 'ClosedLoopRun', 'controller_class',
            'load_controller', 'observe', 'observe_into', 'run_controller', 'steps_per_command',
-           'checked_command', 'COMPILED_STOPS']
+           'checked_command', 'COMPILED_STOPS', 'resolve_parameter']
 
 
 class ControllerError(Exception):
@@ -210,6 +210,34 @@ def controller_class(spec):
         raise ValueError(f'controller {spec!r}: {module_name} has no Controller subclass '
                          f'{class_name}')
     return found
+
+
+def resolve_parameter(name, chosen):
+    """``(name, True)`` when ``name`` is a parameter of the controller class ``chosen`` (its
+    own name, or a study alias of one), ``(canonical name, False)`` for a body parameter in
+    the study vocabulary (``k``, ``c_y`` ...).
+
+    Raises
+    ------
+    ValueError
+        For a name of neither, or of a gait parameter the controller does not have.
+    """
+    from multileg_ros.core.study_parameters import BODY_PARAMETERS, canonical
+    name = name.strip()
+    if name in chosen.parameters:
+        return name, True
+    try:
+        name = canonical(name)
+    except ValueError:
+        raise ValueError(f'unknown parameter {name!r}: {chosen.__name__} has '
+                         f'{", ".join(chosen.parameters) or "none"}, the body '
+                         f'{", ".join(BODY_PARAMETERS)}') from None
+    if name in chosen.parameters:
+        return name, True
+    if name not in BODY_PARAMETERS:
+        raise ValueError(f'{name} is a gait parameter; {chosen.__name__} has '
+                         + (', '.join(chosen.parameters) or 'none'))
+    return name, False
 
 
 def load_controller(spec, n_links, values=None):

@@ -24,8 +24,7 @@ from multileg_ros.core import floquet
 from multileg_ros.core.analysis import largest_late_amplitude
 from multileg_ros.core.simulation import initial_state, simulate_batch
 from multileg_ros.core.model import ChainParameters
-from multileg_ros.core.study_parameters import (BODY_PARAMETERS, canonical, parse_axis,
-                                                parse_values, PARAMETERS, study_point)
+from multileg_ros.core.study_parameters import parse_axis, parse_values, PARAMETERS, study_point
 
 __all__ = ['AXES', 'parse_axis', 'SweepSpec', 'run_batch', 'run_sweep', 'write_table',
            'ControllerSweepSpec', 'parse_controller_axis', 'run_controller_sweep',
@@ -37,6 +36,18 @@ COLUMNS = METRIC_COLUMNS = ('leading_exponent', 'late_amplitude', 'late_head_spe
                             'mean_power', 'cost_of_transport', 'onset_time', 'growth_rate')
 EXPONENT_COLUMNS = ('leading_exponent',)
 FLOQUET_STEPS = 200
+
+
+def check_axes(axes, fixed):
+    """Refuse a sweep without an axis, with an axis given twice, or one also fixed."""
+    names = [name for name, _ in axes]
+    if not names:
+        raise ValueError('give at least one --axis')
+    if len(set(names)) != len(names):
+        raise ValueError(f'an axis is given twice: {", ".join(names)}')
+    overlap = set(fixed or {}) & set(names)
+    if overlap:
+        raise ValueError(f'{sorted(overlap)[0]} is both an axis and set')
 
 
 @dataclass
@@ -55,14 +66,7 @@ class SweepSpec:
     fixed: dict = None
 
     def __post_init__(self):
-        names = [name for name, _ in self.axes]
-        if not names:
-            raise ValueError('give at least one --axis')
-        if len(set(names)) != len(names):
-            raise ValueError(f'an axis is given twice: {", ".join(names)}')
-        overlap = set(self.fixed or {}) & set(names)
-        if overlap:
-            raise ValueError(f'{sorted(overlap)[0]} is both an axis and set')
+        check_axes(self.axes, self.fixed)
         for _, values in self.points():
             self.point_of(values)
 
@@ -185,13 +189,29 @@ def run_sweep(spec, out_dir, engine='local', workers=None, scheduler=None, max_b
     """
     if engine not in ('local', 'dask'):
         raise ValueError(f"unknown engine {engine!r}; choose 'local' or 'dask'")
+    workers = workers or 1
+
+    def run_pending(done, collect):
+        batches = spec.batches(max_batch, skip=set(done),
+                               workers=workers if engine == 'dask' else 1)
+        spec_dict = spec.as_dict()
+        if engine == 'local' or not batches:
+            for members in batches:
+                collect(run_batch(spec_dict, members))
+        else:
+            _run_on_dask(spec_dict, batches, scheduler, workers, collect)
+
+    return _resumable(spec, out_dir, run_pending, progress, table, spec.columns)
+
+
+def _resumable(spec, out_dir, run_pending, progress, table, columns):
+    """The frame of a resumable sweep: the points ``points.jsonl`` holds are kept,
+    ``run_pending(done, collect)`` computes the others and hands their rows to ``collect``
+    (appended at once), and the table holds them all, sorted by point index."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     _check_manifest(out_dir, spec)
     done = finished_points(out_dir)
-    workers = workers or 1
-    batches = spec.batches(max_batch, skip=set(done),
-                           workers=workers if engine == 'dask' else 1)
     total = len(spec.points())
     with open(out_dir / 'points.jsonl', 'a') as sink:
         def collect(rows):
@@ -204,14 +224,9 @@ def run_sweep(spec, out_dir, engine='local', workers=None, scheduler=None, max_b
 
         if progress:
             progress(len(done), total)
-        spec_dict = spec.as_dict()
-        if engine == 'local' or not batches:
-            for members in batches:
-                collect(run_batch(spec_dict, members))
-        else:
-            _run_on_dask(spec_dict, batches, scheduler, workers, collect)
+        run_pending(done, collect)
     rows = [done[i] for i in sorted(done)]
-    write_table(out_dir / table, rows, [name for name, _ in spec.axes], spec.columns)
+    write_table(out_dir / table, rows, [name for name, _ in spec.axes], columns)
     return rows
 
 
@@ -253,11 +268,7 @@ class ControllerSweepSpec:
     def __post_init__(self):
         from multileg_ros.core.controllers import controller_class
         self.controller_class = controller_class(self.controller)
-        names = [name for name, _ in self.axes]
-        if not names:
-            raise ValueError('give at least one --axis')
-        if len(set(names)) != len(names):
-            raise ValueError(f'an axis is given twice: {", ".join(names)}')
+        check_axes(self.axes, self.fixed)
         for _, values in self.points():
             self.point_of(values)
 
@@ -271,27 +282,24 @@ class ControllerSweepSpec:
     def point_of(self, values):
         """The controller and the body at a grid point (the fixed values, then the axes');
         a name of the controller's parameters sets it, any other a body parameter."""
-        values = {**(self.fixed or {}), **values}
+        from multileg_ros.core.controllers import resolve_parameter
         chosen = self.controller_class
-        controller_values = {n: v for n, v in values.items() if n in chosen.parameters}
-        body_values = {n: v for n, v in values.items() if n not in chosen.parameters}
-        unknown = sorted(set(body_values) - set(BODY_PARAMETERS))
-        if unknown:
-            raise ValueError(f'{unknown[0]} is no parameter of {chosen.__name__} (it has '
-                             f'{", ".join(chosen.parameters) or "none"}) nor of the body')
+        controller_values, body_values = {}, {}
+        for name, value in {**(self.fixed or {}), **values}.items():
+            name, of_controller = resolve_parameter(name, chosen)
+            (controller_values if of_controller else body_values)[name] = value
         body = ChainParameters(**body_values)
         return chosen(body.n_links, **controller_values), body
 
 
-def parse_controller_axis(text, controller_parameters):
-    """``NAME=START:STOP:COUNT`` or ``NAME=V1,V2,...`` of a controller parameter (its own
-    name) or of the body (the study vocabulary)."""
+def parse_controller_axis(text, chosen):
+    """``NAME=START:STOP:COUNT`` or ``NAME=V1,V2,...`` of a parameter of the controller class
+    ``chosen`` or of the body (see :func:`multileg_ros.core.controllers.resolve_parameter`)."""
+    from multileg_ros.core.controllers import resolve_parameter
     name, separator, values = text.partition('=')
-    name = name.strip()
     if not separator:
         raise ValueError(f'--axis {text!r}: give NAME=START:STOP:COUNT or NAME=V1,V2,...')
-    if name not in controller_parameters:
-        name = canonical(name)
+    name, _ = resolve_parameter(name, chosen)
     return name, parse_values(name, values.strip())
 
 
@@ -319,28 +327,16 @@ def run_controller_sweep(spec, out_dir, workers=None, progress=None, table='swee
     rows sorted by point index."""
     import os
     from concurrent.futures import ThreadPoolExecutor
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    _check_manifest(out_dir, spec)
-    done = finished_points(out_dir)
-    todo = [(index, values) for index, values in spec.points() if index not in done]
-    total = len(spec.points())
-    if progress:
-        progress(len(done), total)
-    with open(out_dir / 'points.jsonl', 'a') as sink, \
-            ThreadPoolExecutor(max_workers=workers or os.cpu_count()) as pool:
-        futures = [pool.submit(run_controller_point, spec, index, values)
-                   for index, values in todo]
-        for future in futures:
-            row = future.result()
-            sink.write(json.dumps(row) + '\n')
-            sink.flush()
-            done[row['index']] = row
-            if progress:
-                progress(len(done), total)
-    rows = [done[i] for i in sorted(done)]
-    write_table(out_dir / table, rows, [name for name, _ in spec.axes], METRIC_COLUMNS)
-    return rows
+
+    def run_pending(done, collect):
+        todo = [(index, values) for index, values in spec.points() if index not in done]
+        with ThreadPoolExecutor(max_workers=workers or os.cpu_count()) as pool:
+            futures = [pool.submit(run_controller_point, spec, index, values)
+                       for index, values in todo]
+            for future in futures:
+                collect([future.result()])
+
+    return _resumable(spec, out_dir, run_pending, progress, table, METRIC_COLUMNS)
 
 
 def write_table(path, rows, axis_names, metric_columns=METRIC_COLUMNS):

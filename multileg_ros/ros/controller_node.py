@@ -76,7 +76,6 @@ class ControllerNode(Node):
         self.states = {}
         self.last_good = [0.0] * values['n_links']
         self.bad_returns = 0
-        self.published = 0
         self.answered = None  # (tick, forces) of the last tick answered
         self.last_stamp_used = None
         self.command_msg = Float64MultiArray()
@@ -154,7 +153,6 @@ class ControllerNode(Node):
 
     def _publish(self, forces, answers_ns=None):
         self.publisher.publish(conversions.forces_msg(forces, self.command_msg, answers_ns))
-        self.published += 1
 
     def _on_clock(self, msg):
         self.pending_tick_ns = conversions.time_ns_of(msg.clock)

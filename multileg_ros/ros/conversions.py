@@ -167,9 +167,9 @@ def canonical_bytes(data, message_type):
     from rclpy.serialization import deserialize_message
     from rosbags.typesys import get_typestore
     from multileg_ros.ros.distributions import bag_format, running_distribution
+    from multileg_ros.ros.interfaces import type_name
     store = get_typestore(bag_format(running_distribution()).typestore)
-    package, kind = message_type.__module__.split('.')[:2]
-    name = f'{package}/{kind.lstrip("_")}/{message_type.__name__}'
+    name = type_name(message_type)
     message = None
     for end in range(len(data), max(4, len(data) - 64), -1):
         try:
@@ -330,23 +330,18 @@ def body_markers_serializer(n_points, frame_id=WORLD_FRAME, width=0.1):
     for marker in template.markers:
         marker.header.stamp = Time()  # one stamp object each, to be told apart
 
-    def set_marker(msg, values):
-        if values is not None:
-            rows = np.asarray(values).reshape(-1, 3)
-            # Both markers draw the same points: the line strip's are the ones filled, the
-            # spheres' take a copy of them (see body_markers_bytes).
-            msg.markers[0].points = [Point(x=x, y=y, z=z) for x, y, z in rows]
-        return n_points
-
-    def set_joint_marker(msg, values):
-        if values is not None:
-            rows = np.asarray(values).reshape(-1, 3)
-            msg.markers[1].points = [Point(x=x, y=y, z=z) for x, y, z in rows]
-        return n_points
+    def points_of(index):
+        """The ``set_marker`` of marker ``index``'s points (both markers hold the same)."""
+        def set_marker(msg, values):
+            if values is not None:
+                msg.markers[index].points = [Point(x=x, y=y, z=z)
+                                             for x, y, z in np.asarray(values).reshape(-1, 3)]
+            return n_points
+        return set_marker
 
     return SerializedMessage(template, [lambda msg: msg.markers[0].header.stamp,
                                         lambda msg: msg.markers[1].header.stamp],
-                             {'body': (set_marker, 3), 'joints': (set_joint_marker, 3)})
+                             {'body': (points_of(0), 3), 'joints': (points_of(1), 3)})
 
 
 def body_markers_bytes(serializer, time_ns, endpoints):
