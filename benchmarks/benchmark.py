@@ -13,10 +13,10 @@ paper (b, ``multileg_ros.core.dense``) and the project's numpy O(N) reference (c
 """
 
 import argparse
+import json
 import os
 from pathlib import Path
 import platform
-import re
 import statistics
 import subprocess
 import sys
@@ -197,24 +197,62 @@ def run_seconds(command, env=None):
 
 
 def bench_reproduce_process():
-    """Whole process, imports and figures included; cold = empty numba cache."""
+    """Whole process, imports and figures included; cold = an empty numba cache, as after a
+    fresh install (each cold run its own); alternating pairs with the plain script."""
     with tempfile.TemporaryDirectory() as scratch:
         scratch = Path(scratch)
         plain = [sys.executable, str(Path(__file__).parent / 'plain_reproduction.py')]
         project = [str(BIN / 'multileg'), 'reproduce']
-        cold_env = dict(os.environ, NUMBA_CACHE_DIR=str(scratch / 'empty_cache'))
-        cold = run_seconds(project + ['--out', str(scratch / 'cold')], cold_env)
         run_seconds(project + ['--out', str(scratch / 'warm')])  # the cache in place
-        pairs = []
+        warm_pairs, cold_pairs = [], []
         for k in range(3):
+            cold_env = dict(os.environ, NUMBA_CACHE_DIR=str(scratch / f'empty_cache{k}'))
             b = run_seconds(plain + ['--out', str(scratch / f'plain{k}')])
+            c = run_seconds(project + ['--out', str(scratch / f'cold{k}')], cold_env)
             p = run_seconds(project + ['--out', str(scratch / f'warm{k}')])
-            pairs.append((b, p, b / p))
+            warm_pairs.append((b, p, b / p))
+            cold_pairs.append((b, c, b / c))
+    for label, pairs, target, note in (
+            ('warm', warm_pairs, 2.5, 'benchmarks/plain_reproduction.py'),
+            ('cold', cold_pairs, 1.0, 'first start: compiles the kernel (an empty '
+                                      'NUMBA_CACHE_DIR per run)')):
         b, p, ratio = (statistics.median(values) for values in zip(*pairs))
-    row('whole process: multileg reproduce, warm', 'plain script', b, p, 's', ratio, 2.5,
-        note='benchmarks/plain_reproduction.py')
-    row('whole process: multileg reproduce, cold', 'plain script', b, cold, 's', b / cold,
-        note='first start: compiles the kernel (empty NUMBA_CACHE_DIR)')
+        row(f'whole process: multileg reproduce, {label}', 'plain script', b, p, 's', ratio,
+            target, note=note)
+
+
+def sim_node_first_states(domain_id, env):
+    """Seconds from sim_node's start (real time, 100 states a second) to the arrival of its
+    first state, of the state from which they keep coming (no gap of five periods or more
+    after it) and of its 100th, at a listener in another process."""
+    listener = start_listener(domain_id)
+    started = time.monotonic()
+    subprocess.run([str(BIN / 'sim_node'), '--ros-args', '-p', 'duration:=3.0'], env=env,
+                   check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=120)
+    early = [arrival - started for arrival in json.loads(
+        listener.communicate(timeout=60)[0].strip().splitlines()[-1])['early']]
+    gaps = [later - earlier for earlier, later in zip(early, early[1:])]
+    flowing = max([k + 1 for k, gap in enumerate(gaps) if gap >= 0.05], default=0)
+    return early[0], early[flowing], early[99]
+
+
+def bench_sim_node_first_start():
+    """sim_node's first start (an empty numba cache) and a warm one, by arrival: medians of
+    three starts each, alternating."""
+    starts = {'cold': [], 'warm': []}
+    with tempfile.TemporaryDirectory() as scratch:
+        warm_env = dict(ros_environment(96), NUMBA_CACHE_DIR=str(Path(scratch) / 'warm'))
+        sim_node_first_states(96, warm_env)  # fills the warm cache
+        for k in range(3):
+            cold_env = dict(warm_env, NUMBA_CACHE_DIR=str(Path(scratch) / f'cold{k}'))
+            starts['cold'].append(sim_node_first_states(96, cold_env))
+            starts['warm'].append(sim_node_first_states(96, warm_env))
+    for label, runs in starts.items():
+        first, flowing, hundredth = (statistics.median(values) for values in zip(*runs))
+        row(f'sim_node start, {label}: states flowing', '', None, flowing, 's', flowing, 2.5,
+            note=f'first state at {first:.2f} s (median of 3)', at_most=True)
+        row(f'sim_node start, {label}: 100th state', '', None, hundredth, 's', hundredth,
+            3.5, note='at 100 Hz, at a listener in another process', at_most=True)
 
 
 def bench_sweep(full):
@@ -273,15 +311,27 @@ def ros_environment(domain_id, executor='single'):
 EXECUTORS = ('single', 'events')
 
 
-LOG_TIME = re.compile(r'\[(\d+\.\d+)\]')
+def arrival_real_time_factor(domain_id, command, env, duration):
+    """Run ``command`` (a sim_node, or a process that hosts one, waiting for a subscriber)
+    with :func:`start_listener` on every topic it publishes: simulated seconds per wall
+    second between the first and the last joint_states to arrive, the listener's counts
+    per topic and the finished process."""
+    listener = start_listener(domain_id)
+    run = subprocess.run(command, env=env, capture_output=True, text=True, timeout=900)
+    heard = json.loads(listener.communicate(timeout=120)[0].strip().splitlines()[-1])
+    return duration / (heard['last'] - heard['first']), heard['counts'], run
 
 
-def sim_real_time_factor(stderr, duration):
-    """Simulated seconds per wall second between the start and the end log lines."""
-    lines = stderr.splitlines()
-    start = float(LOG_TIME.search(next(line for line in lines if 'simulating' in line))[1])
-    end = float(LOG_TIME.search(next(line for line in lines if 'reached duration' in line))[1])
-    return duration / (end - start)
+def arrived(counts, duration, marker_rate=0.0):
+    """The note of what arrived, against what a run of ``duration`` at 100 Hz publishes."""
+    text = f'joint_states {counts["joint_states"]}/{int(round(duration * 100)) + 1}'
+    if marker_rate:
+        text += f', markers {counts["body_markers"]}/{int(round(duration * marker_rate)) + 1}'
+    return text + f', /clock {counts["/clock"]}'
+
+
+# The topics a lock-step sim_node waits for the listener on (it publishes no link_forces).
+LISTENED_STATES = '[joint_states, head_pose, head_twist, /clock]'
 
 
 def bench_lock_step(duration, executor):
@@ -291,35 +341,37 @@ def bench_lock_step(duration, executor):
                              '-p', 'lock_step:=true'], env=env, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     try:
-        sim = subprocess.run([str(BIN / 'sim_node'), '--ros-args', '-p', 'lock_step:=true',
-                              '-p', f'duration:={duration}'], env=env, capture_output=True,
-                             text=True, timeout=600)
+        factor, counts, _ = arrival_real_time_factor(
+            90, [str(BIN / 'sim_node'), '--ros-args', '-p', 'lock_step:=true', '-p',
+                 f'duration:={duration}', '-p', 'wait_for_subscribers:=1', '-p',
+                 f'wait_for_topics:={LISTENED_STATES}'], env, duration)
     finally:
         gait.send_signal(2)
         gait.wait(10)
-    factor = sim_real_time_factor(sim.stderr, duration)
     row('sim_node + gait_node lock-step, 2 processes', executor, None, factor, 'x', factor,
-        25, note='real-time factor, N = 10, 0.01 per command')
+        25, note='real-time factor by arrival, N = 10, 0.01 per command; '
+                 + arrived(counts, duration))
     with tempfile.NamedTemporaryFile('w', suffix='.yaml') as params:
         params.write(f'sim_node:\n  ros__parameters:\n    lock_step: true\n    duration: '
-                     f'{duration}\ngait_node:\n  ros__parameters:\n    lock_step: true\n'
-                     '    gait: direct\n')
+                     f'{duration}\n    wait_for_subscribers: 1\n    wait_for_topics: '
+                     f'{LISTENED_STATES}\ngait_node:\n'
+                     '  ros__parameters:\n    lock_step: true\n    gait: direct\n')
         params.flush()
-        walk = subprocess.run([str(BIN / 'walk'), '--ros-args', '--params-file', params.name],
-                              env=ros_environment(92, executor), capture_output=True,
-                              text=True, timeout=600)
-    factor = sim_real_time_factor(walk.stderr, duration)
-    row('  the same in one process (walk)', executor, None, factor, 'x', factor, 25)
+        factor, counts, _ = arrival_real_time_factor(
+            92, [str(BIN / 'walk'), '--ros-args', '--params-file', params.name],
+            ros_environment(92, executor), duration)
+    row('  the same in one process (walk)', executor, None, factor, 'x', factor, 25,
+        note=arrived(counts, duration))
 
 
 def bench_fast_mode(duration, n_links, target, executor):
-    sim = subprocess.run([str(BIN / 'sim_node'), '--ros-args', '-p', 'real_time_factor:=0.0',
-                          '-p', f'duration:={duration}', '-p', f'n_links:={n_links}'],
-                         env=ros_environment(93, executor), capture_output=True, text=True,
-                         timeout=600)
-    factor = sim_real_time_factor(sim.stderr, duration)
+    factor, counts, _ = arrival_real_time_factor(
+        93, [str(BIN / 'sim_node'), '--ros-args', '-p', 'real_time_factor:=0.0', '-p',
+             f'duration:={duration}', '-p', f'n_links:={n_links}', '-p',
+             'wait_for_subscribers:=1'], ros_environment(93, executor), duration)
     row(f'sim_node free-running, N = {n_links}, 100 Hz out', executor, None, factor, 'x',
-        factor, target, note='real-time factor, step 0.01, nobody subscribed')
+        factor, target, note=f'real-time factor by arrival, step 0.01; '
+                             f'{arrived(counts, duration)}')
 
 
 def start_listener(domain_id):
@@ -403,9 +455,8 @@ def bench_long_bodies(executor):
     """sim_node free-running (real-time factor 0) at N = 400 and 1000, 100 states and 10
     marker arrays per simulated second, a listener on every topic in another process: the
     real-time factor by arrival, and the floor (RK4 alone, one publish of each message)."""
-    import json
     from multileg_ros.core.simulator import ChainSimulator
-    for n_links, duration, target, domain_id in ((400, 20.0, 60, 94), (1000, 10.0, 30, 95)):
+    for n_links, duration, target, domain_id in ((400, 60.0, 60, 94), (1000, 30.0, 30, 95)):
         sim = ChainSimulator(ChainParameters(n_links=n_links), 0.01)
         sim.advance(10)
         rk4_ms = median_time(lambda: sim.advance(100), 5) * 1e3
@@ -422,22 +473,20 @@ def bench_long_bodies(executor):
         row(f'floor {label}: publish pose, twist, clock', 'messages (before)',
             sum(costs[f'{t} (message)'] for t in small), sum(costs[t] for t in small), 'us',
             note='the three together')
-        listener = start_listener(domain_id)
-        run = subprocess.run([str(BIN / 'sim_node'), '--ros-args', '-p', 'real_time_factor:=0.0',
-                              '-p', f'duration:={duration}', '-p', f'n_links:={n_links}',
-                              '-p', 'marker_rate:=10.0', '-p', 'wait_for_subscribers:=1'],
-                             env=ros_environment(domain_id, executor), capture_output=True,
-                             text=True, timeout=900)
-        heard = json.loads(listener.communicate(timeout=120)[0].strip().splitlines()[-1])
-        counts = heard['counts']
-        factor = duration / (heard['last'] - heard['first'])
-        expected = int(round(duration * 100)) + 1
+        factors = []
+        for _ in range(3):
+            factor, counts, run = arrival_real_time_factor(
+                domain_id, [str(BIN / 'sim_node'), '--ros-args', '-p', 'real_time_factor:=0.0',
+                            '-p', f'duration:={duration}', '-p', f'n_links:={n_links}',
+                            '-p', 'marker_rate:=10.0', '-p', 'wait_for_subscribers:=1'],
+                ros_environment(domain_id, executor), duration)
+            factors.append(factor)
+        factor = statistics.median(factors)
         row(f'sim_node N = {n_links}, a listener on every topic', 'floor: RK4 + publishes',
             1e3 / per_second_ms, factor, 'x', factor, target,
-            note=f'real-time factor by arrival ({executor}); arrived: joint_states '
-                 f'{counts["joint_states"]}/{expected}, markers {counts["body_markers"]}/'
-                 f'{int(duration * 10) + 1}, /clock {counts["/clock"]}; sim_node exit '
-                 f'{run.returncode}')
+            note=f'real-time factor by arrival ({executor}), median of 3 runs of {duration:g} s '
+                 f'({min(factors):.1f} ... {max(factors):.1f}); arrived (last run): '
+                 f'{arrived(counts, duration, 10.0)}; sim_node exit {run.returncode}')
 
 
 def bench_publish_jitter(seconds, executor):
@@ -593,10 +642,13 @@ def main():
                         help='only the closed-loop rows')
     parser.add_argument('--long-bodies-only', action='store_true',
                         help='only the rows of long bodies (N = 400 and 1000)')
+    parser.add_argument('--first-start-only', action='store_true',
+                        help='only the first-start rows (multileg reproduce and sim_node, '
+                             'cold and warm)')
     args = parser.parse_args()
     print(f'machine: {os.cpu_count()} cores, {platform.machine()}, Python '
           f'{platform.python_version()}; numpy {np.__version__}, scipy {scipy.__version__}, '
-          f'numba {numba.__version__} ({numba.get_num_threads()} threads)')
+          f'numba {numba.__version__} (batches on {numba.config.NUMBA_NUM_THREADS} threads)')
     print(f'  OPENBLAS_CORETYPE={os.environ.get("OPENBLAS_CORETYPE", "(unset)")}')
     check_baseline()
     print(f'{"case":<44} {"baseline":<22} {"base":>10} {"project":>10} {"unit":<4} '
@@ -613,6 +665,10 @@ def main():
     if args.long_bodies_only:
         bench_long_bodies('single')
         return
+    if args.first_start_only:
+        bench_reproduce_process()
+        bench_sim_node_first_start()
+        return
     if not args.ros_only:
         bench_rhs(args.quick)
         bench_reproduction_integration(args.full)
@@ -621,6 +677,7 @@ def main():
         bench_sweep_command()
         bench_closed_loop()
     if not args.no_ros:
+        bench_sim_node_first_start()
         # The nodes' executor, then rclpy's experimental events executor for comparison.
         for executor in EXECUTORS:
             bench_lock_step(60.0 if args.full else 20.0, executor)
@@ -629,8 +686,7 @@ def main():
             bench_publish_jitter(10.0, executor)
         bench_flood()
         bench_animate()
-    print('  (ratios: baseline / project; medians of alternating pairs where repeated; '
-          f'numba threading layer: {numba.threading_layer()})')
+    print('  (ratios: baseline / project; medians of alternating pairs where repeated)')
 
 
 if __name__ == '__main__':

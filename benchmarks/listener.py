@@ -6,8 +6,9 @@ Subscribes (serialized, as a recorder does) joint_states, head_pose, head_twist,
 applied_forces, body_markers, /clock and robot_description, prints ``listening`` once
 subscribed, and after the first state, once nothing has arrived for SECONDS_OF_QUIET, prints
 one JSON line: per topic the count, and of joint_states the first and last arrival on the
-monotonic clock.  rclpy's events executor takes the messages: its callbacks cost a few
-microseconds, so that the listener keeps up with the fastest sim_node.
+monotonic clock and its first 200 arrivals (``early``).  rclpy's events executor takes the
+messages: its callbacks cost a few microseconds, so that the listener keeps up with the
+fastest sim_node.
 """
 
 import json
@@ -59,8 +60,8 @@ def main(quiet_s):
     print('listening', flush=True)
     while not arrivals or time.monotonic() - last[0] < quiet_s:
         executor.spin_once(timeout_sec=0.05)
-    print(json.dumps({'counts': counts, 'first': arrivals[0], 'last': arrivals[-1]}),
-          flush=True)
+    print(json.dumps({'counts': counts, 'first': arrivals[0], 'last': arrivals[-1],
+                      'early': arrivals[:200]}), flush=True)
     executor.shutdown()
     node.destroy_node()
     rclpy.try_shutdown()

@@ -1,6 +1,8 @@
 """The compiled kernel against the numpy reference, the paper's dense form and scipy."""
 
-import numba
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -123,15 +125,8 @@ def test_simulate_many_is_simulate_per_body():
         assert result.gait_name == gait.name
 
 
-@pytest.fixture
-def restore_threads():
-    threads = numba.get_num_threads()
-    yield
-    numba.set_num_threads(threads)
-
-
 @pytest.mark.parametrize('method', ['rk4', 'RK45'])
-def test_batch_equals_bodies_one_by_one_bitwise_with_1_and_2_threads(method, restore_threads):
+def test_batch_equals_bodies_one_by_one_bitwise_with_1_and_2_threads(method):
     from multileg_ros.core.simulation import integrate_waves, sample_times
     params = ChainParameters(n_links=8)
     lags = np.linspace(-3.0, 3.0, 7)
@@ -140,8 +135,8 @@ def test_batch_equals_bodies_one_by_one_bitwise_with_1_and_2_threads(method, res
     time = sample_times(20.0, 0.1)
     runs = {}
     for threads in (1, 2):
-        numba.set_num_threads(threads)
-        runs[threads] = integrate_waves(params, gait_list, states0, time, method)
+        runs[threads] = integrate_waves(params, gait_list, states0, time, method,
+                                        workers=threads)
     alone = np.stack([integrate_waves(params, [g], s[None], time, method)[:, 0]
                       for g, s in zip(gait_list, states0)], axis=1)
     assert np.max(np.abs(runs[1][-1, :, 2:10])) > 1e-3
@@ -200,7 +195,8 @@ def test_a_body_that_turns_non_finite_is_named_with_its_time_and_first_bad_coord
     while stepper.advance(1):
         pass
     if method == 'rk4':
-        assert message.endswith(f'(first {stepper.failed_coordinate()})')
+        assert message.endswith(f'at t = {stepper.time:.6g} (first '
+                                f'{stepper.failed_coordinate()})')
     else:
         assert '(first ' in message
     states, outcome = integrate_waves(params, gait_list[:1], states0[:1], time, method,
@@ -209,3 +205,26 @@ def test_a_body_that_turns_non_finite_is_named_with_its_time_and_first_bad_coord
     assert outcome.evaluations[0] == 4 * 500 or method == 'RK45'
     assert outcome.evaluations[0] > 0 and outcome.status[0] == 0
     assert np.isnan(outcome.failed_time[0]) and outcome.bad_coordinate[0] == -1
+
+
+def test_a_simulator_has_its_kernel_when_made_and_every_command_reuses_it():
+    """Made, a simulator has loaded (on a first start: compiled) its one compiled stepping
+    function, so that no compilation stalls a node's first steps; commands of any origin
+    (a list, a message's array.array, a read-only buffer) reuse that one specialization."""
+    script = '\n'.join((
+        'import array, numpy as np',
+        'from multileg_ros.core import integrators',
+        'from multileg_ros.core.model import ChainParameters',
+        'from multileg_ros.core.simulator import ChainSimulator',
+        'before = len(integrators.rk4_advance.signatures)',
+        'sim = ChainSimulator(ChainParameters(n_links=6), 0.01)',
+        'made = len(integrators.rk4_advance.signatures)',
+        'for command in ([0.5] * 6, array.array("d", [1.0] * 6),',
+        '                np.frombuffer(np.full(6, 1.5).tobytes())):',
+        '    sim.set_forces(command)',
+        '    assert sim.advance(3)',
+        'print(before, made, len(integrators.rk4_advance.signatures))'))
+    run = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
+                         timeout=300)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.split() == ['0', '1', '1']

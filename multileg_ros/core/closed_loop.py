@@ -20,7 +20,7 @@ import numpy as np
 
 from multileg_ros.core import controllers, floquet
 from multileg_ros.core.controllers import steps_per_command
-from multileg_ros.core.integrators import rk4_advance
+from multileg_ros.core.integrators import rk4_advance, RK4_STAGES
 from multileg_ros.core.kernel import new_workspace
 
 __all__ = ['ClosedLoopFloquet', 'closed_loop_floquet']
@@ -136,10 +136,9 @@ def _period_map(params, controller, per_command, commands, first_command, loop_s
         return np.full(loop_state.shape, np.nan)
     # The loop called the controller at each of the period's instants and held all but the
     # last command: its hold finishes the period.
-    work = new_workspace(params.n_links)
-    stages = np.empty((5, size))
-    spare = np.empty(size)
-    if rk4_advance(state, forces[-1], controller.command_period / per_command, per_command,
-                   params.physical, work, stages, spare) < per_command:
+    held = forces[-1]
+    if rk4_advance(state, held, held, held, controller.command_period / per_command,
+                   per_command, params.physical, new_workspace(params.n_links),
+                   np.empty((RK4_STAGES, size))) < per_command:
         return np.full(loop_state.shape, np.nan)
     return np.concatenate((state, internal))

@@ -31,8 +31,8 @@ import numba
 import numpy as np
 
 from multileg_ros.core import model
-from multileg_ros.core.integrators import rk4_advance
-from multileg_ros.core.kernel import new_workspace
+from multileg_ros.core.integrators import rk4_advance, RK4_STAGES
+from multileg_ros.core.kernel import copy_into, WORK_COLUMNS
 from multileg_ros.core.simulator import ChainSimulator, validate_forces
 
 __all__ = ['BodyState', 'Controller', 'ControllerError', 'ClosedLoopRun', 'controller_class',
@@ -318,17 +318,16 @@ def _closed_loop(state, physical, step, per_command, n_commands, command_period,
     code of COMPILED_STOPS or 0, the controller's status)``."""
     n_coordinates = state.shape[0] // 2
     n_links = n_coordinates - 2
-    work = new_workspace(n_links)
-    stages = np.empty((5, state.shape[0]))
-    spare = np.empty_like(state)
+    work = np.empty((n_links, WORK_COLUMNS))
+    stages = np.empty((RK4_STAGES, state.shape[0]))
     q, qd = np.empty(n_coordinates), np.empty(n_coordinates)
     forces = np.zeros(n_links)
     for k in range(n_commands + 1):
-        states_out[k] = state
+        copy_into(state, states_out[k])
         observe_into(state, q, qd)
         status = command((first_command + k) * command_period, q, qd, parameters, internal,
                          forces)
-        forces_out[k] = forces
+        copy_into(forces, forces_out[k])
         if status != 0:
             return k, 1, status
         for i in range(n_links):
@@ -336,8 +335,8 @@ def _closed_loop(state, physical, step, per_command, n_commands, command_period,
                 return k, 2, 0
             if abs(forces[i]) > max_force:
                 return k, 3, 0
-        if k < n_commands and rk4_advance(state, forces, step, per_command, physical, work,
-                                          stages, spare) < per_command:
+        if k < n_commands and rk4_advance(state, forces, forces, forces, step, per_command,
+                                          physical, work, stages) < per_command:
             return k, 4, 0
     return n_commands, 0, 0
 

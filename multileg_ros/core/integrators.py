@@ -1,8 +1,9 @@
 """Compiled integrators: fixed-step RK4 and Dormand-Prince 5(4), for one body or a batch.
 
 Whole time spans run inside compiled code.  A batch integrates its bodies in parallel over
-the cores (``prange``); each body runs exactly the code of a single run, so its result does
-not depend on the batch or the thread count, bit for bit.
+the cores, one compiled call per body on a pool of threads (the compiled code runs without
+the GIL); each body runs exactly the code of a single run, so its result does not depend on
+the batch or the thread count, bit for bit.
 
 Both batch integrators take the same arguments where they mean the same: the initial states,
 each body's wave and physical parameters, the hold, then their own step settings, then the
@@ -19,21 +20,24 @@ growth right after a rejection), Hairer's first step, and Shampine's quartic den
 the sample times.  The tests hold it to ``solve_ivp`` within 1e-10.
 """
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 import math
 
 import numba
 import numpy as np
 
-from multileg_ros.core.kernel import (first_non_finite, held_time, new_workspace,
-                                      state_derivative, wave_forces_into)
+from multileg_ros.core.kernel import (copy_into, first_non_finite, held_time, state_derivative,
+                                      wave_forces_into, WORK_COLUMNS)
 from multileg_ros.core.model import coordinate_name
 
-__all__ = ['rk4_step', 'rk4_advance', 'rk4_batch', 'dopri_batch', 'BatchOutcome', 'STATUS',
+__all__ = ['RK4_STAGES', 'rk4_advance', 'rk4_batch', 'dopri_batch', 'BatchOutcome', 'STATUS',
            'DOPRI_STATUS']
 
 jit = numba.njit(cache=True, nogil=True, error_model='numpy')
-parallel_jit = numba.njit(cache=True, nogil=True, parallel=True, error_model='numpy')
+
+#: Rows of the scratch array of :func:`rk4_advance`: k1 ... k4, the trial state, the next state.
+RK4_STAGES = 6
 
 #: Exit status of a body of :func:`rk4_batch` or :func:`dopri_batch`.
 STATUS = {0: 'finished', 1: 'step size too small', 2: 'the state became non-finite'}
@@ -52,8 +56,8 @@ class BatchOutcome:
     evaluations : ndarray of int64, shape (B,)
         Right-hand-side evaluations per body (``solve_ivp``'s ``nfev``).
     failed_time : ndarray, shape (B,)
-        Where a body failed: the time of its first non-finite sample (RK4) or of the step
-        that failed (Dormand-Prince); NaN for a body that finished.
+        Where a body failed: the time at the start of the step that failed; NaN for a body
+        that finished.
     bad_coordinate : ndarray of int64, shape (B,)
         The first non-finite entry of the failed state, or -1.
     """
@@ -93,31 +97,21 @@ class BatchOutcome:
 
 
 @jit
-def rk4_step(state, forces_start, forces_mid, forces_end, step, physical, work, stages,
-             out):
-    """One classical Runge-Kutta step with the forces at the start, middle and end.
+def rk4_advance(state, forces_start, forces_mid, forces_end, step, n_steps, physical, work,
+                stages):
+    """Advance ``state`` in place by up to ``n_steps`` classical Runge-Kutta steps, each with
+    the forces at its start, middle and end (pass one array three times for a held command).
 
-    ``stages`` is scratch of shape ``(5, 2 (N+2))``; ``out`` may not be ``state``.
-    """
-    k1, k2, k3, k4, trial = stages[0], stages[1], stages[2], stages[3], stages[4]
-    size = state.shape[0]
-    state_derivative(state, forces_start, physical, work, k1)
-    for i in range(size):
-        trial[i] = state[i] + 0.5 * step * k1[i]
-    state_derivative(trial, forces_mid, physical, work, k2)
-    for i in range(size):
-        trial[i] = state[i] + 0.5 * step * k2[i]
-    state_derivative(trial, forces_mid, physical, work, k3)
-    for i in range(size):
-        trial[i] = state[i] + step * k3[i]
-    state_derivative(trial, forces_end, physical, work, k4)
-    for i in range(size):
-        out[i] = state[i] + (step / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
-
-
-@jit
-def rk4_advance(state, forces, step, n_steps, physical, work, stages, spare):
-    """Advance ``state`` in place by up to ``n_steps`` RK4 steps under constant ``forces``.
+    Parameters
+    ----------
+    state : ndarray, shape (2 (N+2),)
+    forces_start, forces_mid, forces_end : ndarray, shape (N,)
+    step : float
+    n_steps : int
+    physical : ndarray, shape (7,)
+    work : ndarray, shape (N, WORK_COLUMNS)
+    stages : ndarray, shape (RK4_STAGES, 2 (N+2))
+        Scratch; after a failed step its last row holds the non-finite state.
 
     Returns
     -------
@@ -125,11 +119,27 @@ def rk4_advance(state, forces, step, n_steps, physical, work, stages, spare):
         Steps done; fewer than ``n_steps`` when the next state would not be finite (the last
         finite state is kept).
     """
+    k1, k2, k3, k4, trial, next_state = (stages[0], stages[1], stages[2], stages[3],
+                                         stages[4], stages[5])
+    size = state.shape[0]
     for done in range(n_steps):
-        rk4_step(state, forces, forces, forces, step, physical, work, stages, spare)
-        if first_non_finite(spare) >= 0:
+        state_derivative(state, forces_start, physical, work, k1)
+        for i in range(size):
+            trial[i] = state[i] + 0.5 * step * k1[i]
+        state_derivative(trial, forces_mid, physical, work, k2)
+        for i in range(size):
+            trial[i] = state[i] + 0.5 * step * k2[i]
+        state_derivative(trial, forces_mid, physical, work, k3)
+        for i in range(size):
+            trial[i] = state[i] + step * k3[i]
+        state_derivative(trial, forces_end, physical, work, k4)
+        finite = True
+        for i in range(size):
+            next_state[i] = state[i] + (step / 6.0) * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+            finite = finite and math.isfinite(next_state[i])
+        if not finite:
             return done
-        state[:] = spare
+        copy_into(next_state, state)
     return n_steps
 
 
@@ -137,39 +147,54 @@ def rk4_advance(state, forces, step, n_steps, physical, work, stages, spare):
 def _rk4_body(state0, wave, physical, hold, step, steps_per_sample, out):
     """One body of :func:`rk4_batch`; returns ``(status, evaluations, failed time, first
     non-finite coordinate)``."""
-    n_links = state0.shape[0] // 2 - 2
-    work = new_workspace(n_links)
-    stages = np.empty((5, state0.shape[0]))
+    size = state0.shape[0]
+    n_links = size // 2 - 2
+    work = np.empty((n_links, WORK_COLUMNS))
+    stages = np.empty((RK4_STAGES, size))
     forces = np.empty((3, n_links))
-    state = state0.copy()
-    spare = np.empty_like(state)
-    out[0] = state
+    state = np.empty(size)
+    copy_into(state0, state)
+    copy_into(state, out[0])
     step_index = 0
     for sample in range(1, out.shape[0]):
         for _ in range(steps_per_sample):
             t = step_index * step
             if hold > 0.0:
                 wave_forces_into(wave, held_time(t, hold), forces[0])
-                rk4_step(state, forces[0], forces[0], forces[0], step, physical, work,
-                         stages, spare)
+                done = rk4_advance(state, forces[0], forces[0], forces[0], step, 1, physical,
+                                   work, stages)
             else:
                 wave_forces_into(wave, t, forces[0])
                 wave_forces_into(wave, t + 0.5 * step, forces[1])
                 wave_forces_into(wave, t + step, forces[2])
-                rk4_step(state, forces[0], forces[1], forces[2], step, physical, work,
-                         stages, spare)
-            state, spare = spare, state
+                done = rk4_advance(state, forces[0], forces[1], forces[2], step, 1, physical,
+                                   work, stages)
+            if done == 0:
+                return (NON_FINITE, 4 * (step_index + 1), t,
+                        first_non_finite(stages[RK4_STAGES - 1]))
             step_index += 1
-        coordinate = first_non_finite(state)
-        if coordinate >= 0:
-            return NON_FINITE, 4 * step_index, step_index * step, coordinate
-        out[sample] = state
+        copy_into(state, out[sample])
     return FINISHED, 4 * step_index, np.nan, -1
 
 
-@parallel_jit
+def _each_body(body_function, n_bodies, arguments, outcome_arrays, workers):
+    """``body_function(*arguments(body))`` for every body on ``workers`` threads (default
+    ``NUMBA_NUM_THREADS``, the cores), its four results into the outcome arrays."""
+    def run(body):
+        for array, value in zip(outcome_arrays, body_function(*arguments(body))):
+            array[body] = value
+
+    workers = min(n_bodies, workers or numba.config.NUMBA_NUM_THREADS)
+    if workers <= 1:
+        for body in range(n_bodies):
+            run(body)
+        return
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        list(pool.map(run, range(n_bodies)))
+
+
 def rk4_batch(states0, waves, physical, hold, steps, steps_per_sample, out, status,
-              evaluations, failed_time, bad_coordinate):
+              evaluations, failed_time, bad_coordinate, workers=None):
     """Integrate B bodies (of the same N) with fixed RK4 steps, in parallel over the cores.
 
     Parameters
@@ -190,24 +215,27 @@ def rk4_batch(states0, waves, physical, hold, steps, steps_per_sample, out, stat
         Sample s is the state after ``s * steps_per_sample`` steps.
     status, evaluations, failed_time, bad_coordinate : ndarray, shape (B,)
         :meth:`BatchOutcome.arrays`, written per body.
+    workers : int, optional
+        Threads; default ``NUMBA_NUM_THREADS`` (the cores).
     """
-    for body in numba.prange(states0.shape[0]):
-        status[body], evaluations[body], failed_time[body], bad_coordinate[body] = _rk4_body(
-            states0[body], waves[body], physical[body], hold, steps[body], steps_per_sample,
-            out[:, body])
+    _each_body(_rk4_body, states0.shape[0], lambda body: (
+        states0[body], waves[body], physical[body], float(hold), float(steps[body]),
+        int(steps_per_sample), out[:, body]),
+        (status, evaluations, failed_time, bad_coordinate), workers)
 
 
-# Dormand-Prince 5(4): the tableau of scipy.integrate.RK45.
-_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
+# Dormand-Prince 5(4): the tableau of scipy.integrate.RK45, the weights B as the last row of A
+# (the seventh stage is the derivative at the new state, the first of the next step).
+_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
 _A = np.array([
-    [0.0, 0.0, 0.0, 0.0, 0.0],
-    [1 / 5, 0.0, 0.0, 0.0, 0.0],
-    [3 / 40, 9 / 40, 0.0, 0.0, 0.0],
-    [44 / 45, -56 / 15, 32 / 9, 0.0, 0.0],
-    [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0.0],
-    [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656],
+    [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [1 / 5, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [3 / 40, 9 / 40, 0.0, 0.0, 0.0, 0.0],
+    [44 / 45, -56 / 15, 32 / 9, 0.0, 0.0, 0.0],
+    [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0.0, 0.0],
+    [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656, 0.0],
+    [35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84],
 ])
-_B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84])
 _E = np.array([-71 / 57600, 0.0, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525, 1 / 40])
 _P = np.array([
     [1.0, -8048581381 / 2820520608, 8663915743 / 2820520608, -12715105075 / 11282082432],
@@ -226,68 +254,73 @@ MAX_FACTOR = 10.0
 ERROR_EXPONENT = -1.0 / 5.0
 
 
-@jit
-def _forced_derivative(t, y, wave, hold, physical, work, forces, out):
-    """``dy/dt`` at time ``t`` under the wave, held over ``hold`` when ``hold > 0``."""
+def _derivative(t, y, wave, hold, physical):
+    """``dy/dt`` at time ``t`` under the wave, held over ``hold`` when ``hold > 0`` (from
+    Python, with the compiled kernel)."""
+    n_links = y.shape[0] // 2 - 2
+    forces = np.empty(n_links)
     wave_forces_into(wave, held_time(t, hold), forces)
-    state_derivative(y, forces, physical, work, out)
+    out = np.empty_like(y)
+    state_derivative(y, forces, physical, np.empty((n_links, WORK_COLUMNS)), out)
+    return out
+
+
+def _sequential_rms(values):
+    """The root mean square, summed in order as the compiled integrator sums its error norm
+    (``cumsum`` is sequential; ``sum`` is pairwise)."""
+    return np.sqrt(np.cumsum(values * values)[-1] / values.shape[0])
+
+
+def first_step(y0, f0, wave, physical, hold, t_end, rtol, atol):
+    """Hairer's starting step, as ``scipy.integrate._ivp.common.select_initial_step``.
+
+    Runs once per body, so it is not compiled (numba would take half a second of a first
+    start for it); its arithmetic is the compiled integrators' own, in their order.
+
+    Parameters
+    ----------
+    y0, f0 : ndarray, shape (2 (N+2),)
+        The initial state and its derivative.
+    wave, physical, hold
+        As for :func:`rk4_batch`, for one body.
+    t_end, rtol, atol : float
+    """
+    # numpy scalars, as numba's error model: a division by zero is inf, not an exception
+    # (the integration then reports the non-finite state).
+    with np.errstate(all='ignore'):
+        scale = atol + np.abs(y0) * rtol
+        d0 = _sequential_rms(y0 / scale)
+        d1 = _sequential_rms(f0 / scale)
+        h0 = np.float64(1e-6) if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+        h0 = min(h0, np.float64(t_end))
+        f1 = _derivative(float(h0), y0 + h0 * f0, wave, hold, physical)
+        d2 = _sequential_rms((f1 - f0) / scale) / h0
+        if d1 <= 1e-15 and d2 <= 1e-15:
+            h1 = max(np.float64(1e-6), h0 * 1e-3)
+        else:
+            h1 = (0.01 / max(d1, d2)) ** (1.0 / 5.0)
+        return float(min(100.0 * h0, h1, np.float64(t_end)))
 
 
 @jit
-def _rms(values):
-    total = 0.0
-    for v in values:
-        total += v * v
-    return math.sqrt(total / values.shape[0])
-
-
-@jit
-def _initial_step(y0, f0, t_end, rtol, atol, wave, hold, physical, work, forces, scratch):
-    """Hairer's starting step, as ``scipy.integrate._ivp.common.select_initial_step``."""
-    size = y0.shape[0]
-    scaled_y = scratch[0]
-    scaled_f = scratch[1]
-    for i in range(size):
-        scale = atol + abs(y0[i]) * rtol
-        scaled_y[i] = y0[i] / scale
-        scaled_f[i] = f0[i] / scale
-    d0 = _rms(scaled_y)
-    d1 = _rms(scaled_f)
-    h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
-    h0 = min(h0, t_end)
-    y1 = scratch[2]
-    for i in range(size):
-        y1[i] = y0[i] + h0 * f0[i]
-    f1 = scratch[3]
-    _forced_derivative(h0, y1, wave, hold, physical, work, forces, f1)
-    for i in range(size):
-        scaled_f[i] = (f1[i] - f0[i]) / (atol + abs(y0[i]) * rtol)
-    d2 = _rms(scaled_f) / h0
-    if d1 <= 1e-15 and d2 <= 1e-15:
-        h1 = max(1e-6, h0 * 1e-3)
-    else:
-        h1 = (0.01 / max(d1, d2)) ** (1.0 / 5.0)
-    return min(100.0 * h0, h1, t_end)
-
-
-@jit
-def _dopri_body(y0, wave, physical, hold, sample_times, rtol, atol, out):
-    """One body of :func:`dopri_batch`; returns ``(status, right-hand-side evaluations,
-    failed time, first non-finite coordinate)``."""
+def _dopri_body(y0, f0, wave, physical, hold, sample_times, rtol, atol, h_abs, out):
+    """One body of :func:`dopri_batch` from its derivative ``f0`` at time 0 and the first
+    step ``h_abs``; returns ``(status, right-hand-side evaluations, failed time, first
+    non-finite coordinate)``."""
     size = y0.shape[0]
     n_links = size // 2 - 2
-    work = new_workspace(n_links)
+    work = np.empty((n_links, WORK_COLUMNS))
     forces = np.empty(n_links)
     stages = np.empty((7, size))
-    scratch = np.empty((4, size))
-    y = y0.copy()
+    scratch = np.empty((2, size))
+    y = np.empty(size)
+    copy_into(y0, y)
     y_new = np.empty(size)
+    f = np.empty(size)  # the derivative at t
+    copy_into(f0, f)
     t_end = sample_times[-1]
     t = 0.0
-    _forced_derivative(t, y, wave, hold, physical, work, forces, stages[0])
-    f = stages[0].copy()
-    h_abs = _initial_step(y, f, t_end, rtol, atol, wave, hold, physical, work, forces, scratch)
-    evaluations = 2
+    evaluations = 2  # solve_ivp's count: the first step took f(0) and one more
     next_sample = 0
     while t < t_end:
         min_step = 10.0 * abs(np.nextafter(t, np.inf) - t)
@@ -302,29 +335,27 @@ def _dopri_body(y0, wave, physical, hold, sample_times, rtol, atol, out):
                 t_new = t_end
             h = t_new - t
             h_abs = abs(h)
-            stages[0] = f
-            for s in range(1, 6):
+            copy_into(f, stages[0])
+            for s in range(1, 7):
+                # Stage s at y + h sum_r A[s, r] k_r; the last one's state is the new state.
+                stage_state = scratch[0] if s < 6 else y_new
                 for i in range(size):
                     increment = 0.0
                     for r in range(s):
                         increment += stages[r, i] * _A[s, r]
-                    scratch[0, i] = y[i] + increment * h
-                _forced_derivative(t + _C[s] * h, scratch[0], wave, hold, physical, work,
-                                   forces, stages[s])
-            for i in range(size):
-                increment = 0.0
-                for r in range(6):
-                    increment += stages[r, i] * _B[r]
-                y_new[i] = y[i] + h * increment
-            _forced_derivative(t + h, y_new, wave, hold, physical, work, forces, stages[6])
+                    stage_state[i] = y[i] + increment * h
+                wave_forces_into(wave, held_time(t + _C[s] * h, hold), forces)
+                state_derivative(stage_state, forces, physical, work, stages[s])
             evaluations += 6
+            squares = 0.0
             for i in range(size):
                 error = 0.0
                 for r in range(7):
                     error += stages[r, i] * _E[r]
                 scale = atol + max(abs(y[i]), abs(y_new[i])) * rtol
                 scratch[1, i] = error * h / scale
-            error_norm = _rms(scratch[1])
+                squares += scratch[1, i] * scratch[1, i]
+            error_norm = math.sqrt(squares / size)  # the RMS of scipy's norm
             if error_norm < 1.0:
                 if error_norm == 0.0:
                     factor = MAX_FACTOR
@@ -356,14 +387,13 @@ def _dopri_body(y0, wave, physical, hold, sample_times, rtol, atol, out):
                 out[next_sample, i] = y[i] + h * acc
             next_sample += 1
         t = t_new
-        y[:] = y_new
-        f[:] = stages[6]
+        copy_into(y_new, y)
+        copy_into(stages[6], f)
     return FINISHED, evaluations, np.nan, -1
 
 
-@parallel_jit
 def dopri_batch(states0, waves, physical, hold, sample_times, rtol, atol, out, status,
-                evaluations, failed_time, bad_coordinate):
+                evaluations, failed_time, bad_coordinate, workers=None):
     """Integrate B bodies by Dormand-Prince 5(4), each with its own adaptive step.
 
     Parameters
@@ -376,8 +406,16 @@ def dopri_batch(states0, waves, physical, hold, sample_times, rtol, atol, out, s
     out : ndarray, shape (T, B, 2 (N+2))
     status, evaluations, failed_time, bad_coordinate : ndarray, shape (B,)
         :meth:`BatchOutcome.arrays`, written per body.
+    workers : int, optional
+        As for :func:`rk4_batch`.
     """
-    for body in numba.prange(states0.shape[0]):
-        status[body], evaluations[body], failed_time[body], bad_coordinate[body] = _dopri_body(
-            states0[body], waves[body], physical[body], hold, sample_times, rtol, atol,
-            out[:, body])
+    def arguments(body):
+        y0, wave, body_physical = states0[body], waves[body], physical[body]
+        f0 = _derivative(0.0, y0, wave, float(hold), body_physical)
+        first = first_step(y0, f0, wave, body_physical, float(hold), float(sample_times[-1]),
+                           float(rtol), float(atol))
+        return (y0, f0, wave, body_physical, float(hold), sample_times, float(rtol),
+                float(atol), first, out[:, body])
+
+    _each_body(_dopri_body, states0.shape[0], arguments,
+               (status, evaluations, failed_time, bad_coordinate), workers)

@@ -1,18 +1,18 @@
 """The compiled physics kernel: the O(N) dynamics of equation (1) and the leg-force wave.
 
-Every function here is compiled by numba (``cache=True``: the first process compiles, later
-ones load the machine code).  They work on one body and on arrays the caller owns, and
-allocate nothing: :func:`new_workspace` makes the scratch array once, and the integrators of
-:mod:`multileg_ros.core.integrators` keep one per body for a whole run.
+The functions marked ``@jit`` are compiled by numba (``cache=True``: the first process
+compiles, later ones load the machine code).  They work on one body and on arrays the caller
+owns, and allocate nothing: :func:`new_workspace` makes the scratch array once, and the
+integrators of :mod:`multileg_ros.core.integrators` keep one per body for a whole run.
 
-One evaluation is a fixed sequence of stages over the workspace:
+One evaluation, :func:`state_derivative`, is a fixed sequence of stages over the workspace:
 
-1. :func:`link_kinematics_and_loads` (head to tail): link axes, centre-of-mass velocities,
-   ground drag plus leg force on each link, in the world frame;
-2. :func:`spring_damper_torques`: the net joint torque on each link;
-3. :func:`solve_joint_forces`: the joint constraint forces from the block-tridiagonal
-   system, by a forward elimination sweep and a back substitution sweep;
-4. :func:`link_accelerations`: the generalised accelerations from Newton-Euler.
+1. head to tail: link axes, centre-of-mass velocities, ground drag plus leg force on each
+   link, in the world frame;
+2. the net joint torque of the springs and dampers on each link;
+3. the joint constraint forces from the block-tridiagonal system, by a forward elimination
+   sweep and a back substitution sweep;
+4. the generalised accelerations from Newton-Euler.
 
 :func:`multileg_ros.core.model.accelerations` is the vectorised numpy form of the same
 Newton-Euler balance (complex numbers for plane vectors, one banded LAPACK solve over a whole
@@ -26,8 +26,8 @@ import numba
 import numpy as np
 
 __all__ = ['PHYSICAL_FIELDS', 'WORK_COLUMNS', 'physical_array', 'new_workspace',
-           'chain_accelerations', 'state_derivative', 'wave_forces_into', 'held_time',
-           'wave_samples_into', 'accelerations', 'first_non_finite']
+           'state_derivative', 'wave_forces_into', 'held_time', 'wave_samples_into',
+           'accelerations', 'copy_into', 'first_non_finite']
 
 #: Order of the physical parameters in the array the kernel takes.
 PHYSICAL_FIELDS = ('mass', 'yaw_inertia', 'link_length', 'spring_stiffness',
@@ -56,26 +56,51 @@ def physical_array(params):
     return physical
 
 
-@jit
 def new_workspace(n_links):
     """Scratch memory for one body's evaluations, shape ``(n_links, WORK_COLUMNS)``."""
     return np.empty((n_links, WORK_COLUMNS))
 
 
 @jit
-def link_kinematics_and_loads(q, qd, forces, physical, work):
-    """Stage 1: axes, COM velocities and the external force on each link (world frame).
+def state_derivative(state, forces, physical, work, out):
+    """``d/dt [q, qd] = [qd, q_ddot]`` of one body, written to ``out``.
 
-    The load on link i is its leg force ``f_i`` along the axis minus the anisotropic drag of
-    its COM velocity: ``c_x`` along the axis, ``c_y`` across it.
+    The four stages run in sequence in this one function: numba compiles one function of
+    them in half the time of five that call each other, which a first start pays.
+
+    Parameters
+    ----------
+    state : ndarray, shape (2 (N+2),)
+        ``[q, qd]``: ``q = [x_h, y_h, theta_1 ... theta_N]`` and its rates.
+    forces : ndarray, shape (N,)
+        Leg force on each link's COM along its axis, pointing forward.
+    physical : ndarray, shape (7,)
+        :func:`physical_array`.
+    work : ndarray, shape (N, WORK_COLUMNS)
+        Scratch memory (:func:`new_workspace`).
+    out : ndarray, shape (2 (N+2),)
+        May not be ``state``.
     """
-    n_links = forces.shape[0]
-    half = 0.5 * physical[2]
+    n_coordinates = state.shape[0] // 2
+    n_links = n_coordinates - 2
+    q = state[:n_coordinates]
+    qd = state[n_coordinates:]
+    acceleration = out[n_coordinates:]
+    for i in range(n_coordinates):
+        out[i] = qd[i]
+    inv_mass = 1.0 / physical[0]
+    inv_inertia = 1.0 / physical[1]
     length = physical[2]
+    half = 0.5 * length
+    stiffness = physical[3]
+    damping = physical[4]
     drag_along = physical[5]
     drag_across = physical[6]
-    # Velocity of the front end of the current link, starting at the head point.
-    front_vx = qd[0]
+
+    # Stage 1, head to tail: axes, COM velocities and the external force on each link (world
+    # frame).  The load on link i is its leg force f_i along the axis minus the anisotropic
+    # drag of its COM velocity: c_x along the axis, c_y across it.
+    front_vx = qd[0]  # velocity of the front end of link i, the head point for link 1
     front_vy = qd[1]
     for i in range(n_links):
         cos_t = math.cos(q[2 + i])
@@ -95,18 +120,9 @@ def link_kinematics_and_loads(q, qd, forces, physical, work):
         front_vx += length * omega * sin_t
         front_vy -= length * omega * cos_t
 
-
-@jit
-def spring_damper_torques(q, qd, physical, work):
-    """Stage 2: net torque of the joint springs and dampers on each link.
-
-    Joint j (between links j and j+1) pulls ``phi_j = theta_j - theta_{j+1}`` back with
-    ``k phi_j + d phi_dot_j``: on link j it acts as ``-(k phi_j + d phi_dot_j)``, on link j+1
-    as the opposite.
-    """
-    n_links = work.shape[0]
-    stiffness = physical[3]
-    damping = physical[4]
+    # Stage 2: net torque of the joint springs and dampers on each link.  Joint j (between
+    # links j and j+1) pulls phi_j = theta_j - theta_{j+1} back with k phi_j + d phi_dot_j:
+    # on link j it acts as -(k phi_j + d phi_dot_j), on link j+1 as the opposite.
     behind = 0.0  # torque of the joint in front of link i on link i-1
     for i in range(n_links):
         if i < n_links - 1:
@@ -116,27 +132,17 @@ def spring_damper_torques(q, qd, physical, work):
         work[i, TORQUE] = ahead - behind
         behind = ahead
 
-
-@jit
-def solve_joint_forces(qd, physical, work):
-    """Stage 3: the joint forces ``lambda_j`` (link j+1 on link j at joint j).
-
-    Differentiating the joint constraints twice and eliminating the link accelerations gives
-    ``sum_k A_jk lambda_k = b_j`` with 2x2 blocks, symmetric positive definite:
-
-    - ``A_jj = 2/m + w (P_j + P_{j+1})`` and ``A_j,j+1 = A_j+1,j = U_j = -1/m + w P_{j+1}``,
-      with ``w = (l/2)^2 / I`` and ``P_i = n_i n_i^T`` the projector on link i's lateral axis;
-    - ``b_j = g_j + g_{j+1} + (F_{j+1} - F_j) / m``, with
-      ``g_i = (l/2) (tau_i / I n_i - omega_i^2 t_i)`` and ``F_i`` the load of stage 1.
-
-    Forward sweep (joint 1 to N-1): ``S_j = A_jj - U_{j-1} S_{j-1}^{-1} U_{j-1}`` and
-    ``y_j = b_j - U_{j-1} S_{j-1}^{-1} y_{j-1}``, storing ``S_j^{-1}`` and ``y_j``.
-    Back sweep (N-1 to 1): ``lambda_j = S_j^{-1} (y_j - U_j lambda_{j+1})``.
-    """
-    n_joints = work.shape[0] - 1
-    inv_mass = 1.0 / physical[0]
-    inv_inertia = 1.0 / physical[1]
-    half = 0.5 * physical[2]
+    # Stage 3: the joint forces lambda_j (link j+1 on link j at joint j).  Differentiating
+    # the joint constraints twice and eliminating the link accelerations gives
+    # sum_k A_jk lambda_k = b_j with 2x2 blocks, symmetric positive definite:
+    #   A_jj = 2/m + w (P_j + P_{j+1}),  A_j,j+1 = A_j+1,j = U_j = -1/m + w P_{j+1},
+    # with w = (l/2)^2 / I and P_i = n_i n_i^T the projector on link i's lateral axis;
+    #   b_j = g_j + g_{j+1} + (F_{j+1} - F_j) / m,  g_i = (l/2) (tau_i / I n_i - omega_i^2 t_i)
+    # and F_i the load of stage 1.  Forward sweep (joint 1 to N-1):
+    # S_j = A_jj - U_{j-1} S_{j-1}^{-1} U_{j-1} and y_j = b_j - U_{j-1} S_{j-1}^{-1} y_{j-1},
+    # storing S_j^{-1} and y_j; back sweep (N-1 to 1): lambda_j = S_j^{-1} (y_j - U_j
+    # lambda_{j+1}).
+    n_joints = n_links - 1
     weight = half * half * inv_inertia
     z_x = 0.0  # S_{j-1}^{-1} y_{j-1}
     z_y = 0.0
@@ -202,18 +208,9 @@ def solve_joint_forces(qd, physical, work):
         work[j, FORCE_X] = force_x
         work[j, FORCE_Y] = force_y
 
-
-@jit
-def link_accelerations(qd, physical, work, out):
-    """Stage 4: ``q_ddot`` from each link's Newton-Euler equations and the joint forces.
-
-    ``I theta_ddot_i = tau_i - (l/2) n_i . (lambda_i + lambda_{i-1})``; the head point
-    accelerates as link 1's COM plus ``(l/2) (theta_ddot_1 n_1 - omega_1^2 t_1)``.
-    """
-    n_links = work.shape[0]
-    inv_mass = 1.0 / physical[0]
-    inv_inertia = 1.0 / physical[1]
-    half = 0.5 * physical[2]
+    # Stage 4: q_ddot from each link's Newton-Euler equations and the joint forces:
+    # I theta_ddot_i = tau_i - (l/2) n_i . (lambda_i + lambda_{i-1}); the head point
+    # accelerates as link 1's COM plus (l/2) (theta_ddot_1 n_1 - omega_1^2 t_1).
     front_x = 0.0  # lambda_{i-1}: zero at the head
     front_y = 0.0
     for i in range(n_links):
@@ -226,50 +223,17 @@ def link_accelerations(qd, physical, work, out):
         cos_t = work[i, COS]
         sin_t = work[i, SIN]
         lateral = cos_t * (rear_y + front_y) - sin_t * (rear_x + front_x)
-        out[2 + i] = inv_inertia * (work[i, TORQUE] - half * lateral)
+        acceleration[2 + i] = inv_inertia * (work[i, TORQUE] - half * lateral)
         front_x = rear_x
         front_y = rear_y
     cos_t = work[0, COS]
     sin_t = work[0, SIN]
     omega_sq = qd[2] * qd[2]
-    alpha = out[2]
-    head_x = inv_mass * (work[0, LOAD_X] + work[0, FORCE_X]) - half * (alpha * sin_t
-                                                                        + omega_sq * cos_t)
-    head_y = inv_mass * (work[0, LOAD_Y] + work[0, FORCE_Y]) + half * (alpha * cos_t
-                                                                        - omega_sq * sin_t)
-    out[0] = head_x
-    out[1] = head_y
-
-
-@jit
-def chain_accelerations(q, qd, forces, physical, work, out):
-    """Generalised accelerations of one body, written to ``out``.
-
-    Parameters
-    ----------
-    q, qd : ndarray, shape (N+2,)
-        ``[x_h, y_h, theta_1 ... theta_N]`` and its rates.
-    forces : ndarray, shape (N,)
-        Leg force on each link's COM along its axis, pointing forward.
-    physical : ndarray, shape (7,)
-        :func:`physical_array`.
-    work : ndarray, shape (N, WORK_COLUMNS)
-        Scratch memory (:func:`new_workspace`).
-    out : ndarray, shape (N+2,)
-    """
-    link_kinematics_and_loads(q, qd, forces, physical, work)
-    spring_damper_torques(q, qd, physical, work)
-    solve_joint_forces(qd, physical, work)
-    link_accelerations(qd, physical, work, out)
-
-
-@jit
-def state_derivative(state, forces, physical, work, out):
-    """``d/dt [q, qd] = [qd, q_ddot]`` of one body, written to ``out`` (shape ``2 (N+2)``)."""
-    n_coordinates = state.shape[0] // 2
-    out[:n_coordinates] = state[n_coordinates:]
-    chain_accelerations(state[:n_coordinates], state[n_coordinates:], forces, physical, work,
-                        out[n_coordinates:])
+    alpha = acceleration[2]
+    acceleration[0] = (inv_mass * (work[0, LOAD_X] + work[0, FORCE_X])
+                       - half * (alpha * sin_t + omega_sq * cos_t))
+    acceleration[1] = (inv_mass * (work[0, LOAD_Y] + work[0, FORCE_Y])
+                       + half * (alpha * cos_t - omega_sq * sin_t))
 
 
 @jit
@@ -313,6 +277,17 @@ def wave_samples_into(waves, times, hold, out):
 
 
 @jit
+def copy_into(source, out):
+    """``out[:] = source`` for 1-D arrays of one length, as a loop.
+
+    An array assignment costs numba about a second to compile (broadcasting, overlap checks);
+    this loop a tenth of that.
+    """
+    for i in range(source.shape[0]):
+        out[i] = source[i]
+
+
+@jit
 def first_non_finite(values):
     """Index of the first entry that is NaN or infinite, or -1."""
     for i in range(values.shape[0]):
@@ -322,7 +297,7 @@ def first_non_finite(values):
 
 
 def accelerations(q, qd, forces, params, out=None, work=None):
-    """``q_ddot`` of one body from Python: :func:`chain_accelerations` with its arrays made.
+    """``q_ddot`` of one body from Python: :func:`state_derivative` with its arrays made.
 
     Parameters
     ----------
@@ -341,8 +316,11 @@ def accelerations(q, qd, forces, params, out=None, work=None):
     forces = np.asarray(forces, dtype=np.float64)
     if forces.ndim == 0:
         forces = np.full(n_links, float(forces))
-    out = np.empty(n_links + 2) if out is None else out
-    work = np.empty((n_links, WORK_COLUMNS)) if work is None else work
-    chain_accelerations(np.asarray(q, dtype=np.float64), np.asarray(qd, dtype=np.float64),
-                        forces, params.physical, work, out)
+    state = np.concatenate((np.asarray(q, dtype=np.float64), np.asarray(qd, dtype=np.float64)))
+    derivative = np.empty_like(state)
+    work = new_workspace(n_links) if work is None else work
+    state_derivative(state, forces, params.physical, work, derivative)
+    if out is None:
+        return derivative[n_links + 2:]
+    out[:] = derivative[n_links + 2:]
     return out

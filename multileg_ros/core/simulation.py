@@ -86,7 +86,7 @@ def _whole_multiple(value, step, name):
 
 
 def integrate_waves(params, gait_list, states0, time, method='RK45', rtol=1e-3, atol=1e-6,
-                    step=0.01, hold_interval=None, with_outcome=False):
+                    step=0.01, hold_interval=None, with_outcome=False, workers=None):
     """Integrate B bodies of one build under B gaits, sampled at ``time``.
 
     Parameters
@@ -106,6 +106,8 @@ def integrate_waves(params, gait_list, states0, time, method='RK45', rtol=1e-3, 
 
     with_outcome : bool
         Also return the :class:`~multileg_ros.core.integrators.BatchOutcome` (evaluations).
+    workers : int, optional
+        Threads over the bodies; default ``NUMBA_NUM_THREADS`` (the cores).
 
     Returns
     -------
@@ -136,7 +138,7 @@ def integrate_waves(params, gait_list, states0, time, method='RK45', rtol=1e-3, 
     if method == 'RK45':
         require_positive(rtol=rtol, atol=atol)
         integrators.dopri_batch(states0, waves, physical, hold, np.asarray(time, dtype=float),
-                                rtol, atol, out, *outcome.arrays())
+                                rtol, atol, out, *outcome.arrays(), workers=workers)
     elif method == 'rk4':
         require_positive(step=step)
         interval = time[1] - time[0] if len(time) > 1 else step
@@ -144,7 +146,7 @@ def integrate_waves(params, gait_list, states0, time, method='RK45', rtol=1e-3, 
         if hold_interval is not None:
             _whole_multiple(hold_interval, step, 'hold_interval')
         integrators.rk4_batch(states0, waves, physical, hold, np.full(n_bodies, float(step)),
-                              steps_per_sample, out, *outcome.arrays())
+                              steps_per_sample, out, *outcome.arrays(), workers=workers)
     else:
         raise ValueError(f"unknown method {method!r}; choose 'RK45' or 'rk4'")
     outcome.raise_for_failure(params.n_links)

@@ -34,7 +34,7 @@ def validate_forces(values, n_links, max_force=math.inf):
         Naming the problem: wrong length, which entry is not finite, or which link's force
         is beyond ``max_force``.
     """
-    forces = np.asarray(values, dtype=float).reshape(-1)
+    forces = np.array(values, dtype=float).reshape(-1)  # a copy: the caller keeps its array
     if forces.size != n_links:
         raise ValueError(f'expected {n_links} forces, got {forces.size}')
     largest = np.abs(forces).max() if n_links else 0.0
@@ -68,12 +68,15 @@ class ChainSimulator:
         self.params = params
         self.step_size = float(step)
         self._work = new_workspace(params.n_links)
-        self._stages = np.empty((5, 2 * params.n_coordinates))
+        self._stages = np.empty((integrators.RK4_STAGES, 2 * params.n_coordinates))
         self.step_ns = int(round(step * 1e9))
         if self.step_ns <= 0 or abs(self.step_ns - step * 1e9) > 1e-3:
             raise ValueError(f'step must be a whole number of nanoseconds, got {step}')
         self.forces = np.zeros(params.n_links)
         self.reset(initial_angle, perturbation, seed)
+        # Zero steps: numba loads the kernel now (compiles it, on a first start), not in the
+        # middle of the first steps a node times or publishes.
+        self.advance(0)
 
     def reset(self, initial_angle=None, perturbation=None, seed=None):
         """Back to the initial state at time 0 (arguments left ``None`` keep their values)."""
@@ -85,7 +88,6 @@ class ChainSimulator:
             self.seed = seed
         self.state = initial_state(self.params, self.initial_angle, self.perturbation,
                                    self.seed)
-        self._spare = np.empty_like(self.state)
         self.step_index = 0
         self.failed = False
 
@@ -117,9 +119,9 @@ class ChainSimulator:
         """
         if self.failed:
             return False
-        done = integrators.rk4_advance(self.state, self.forces, self.step_size, n_steps,
-                                       self.params.physical, self._work, self._stages,
-                                       self._spare)
+        forces = self.forces
+        done = integrators.rk4_advance(self.state, forces, forces, forces, self.step_size,
+                                       n_steps, self.params.physical, self._work, self._stages)
         self.step_index += done
         self.failed = done < n_steps
         return not self.failed
@@ -128,7 +130,7 @@ class ChainSimulator:
         """Name of the first coordinate that the failed step made non-finite, or ``None``."""
         if not self.failed:
             return None
-        index = first_non_finite(self._spare)
+        index = first_non_finite(self._stages[-1])
         return coordinate_name(index, self.params.n_links) if index >= 0 else None
 
     @property
