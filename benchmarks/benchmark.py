@@ -225,12 +225,10 @@ def sim_node_first_states(domain_id, env):
     """Seconds from sim_node's start (real time, 100 states a second) to the arrival of its
     first state, of the state from which they keep coming (no gap of five periods or more
     after it) and of its 100th, at a listener in another process."""
-    listener = start_listener(domain_id)
-    started = time.monotonic()
-    subprocess.run([str(BIN / 'sim_node'), '--ros-args', '-p', 'duration:=3.0'], env=env,
-                   check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=120)
-    early = [arrival - started for arrival in json.loads(
-        listener.communicate(timeout=60)[0].strip().splitlines()[-1])['early']]
+    heard, started, run = run_with_listener(
+        domain_id, [str(BIN / 'sim_node'), '--ros-args', '-p', 'duration:=3.0'], env, 120)
+    run.check_returncode()
+    early = [arrival - started for arrival in heard['early']]
     gaps = [later - earlier for earlier, later in zip(early, early[1:])]
     flowing = max([k + 1 for k, gap in enumerate(gaps) if gap >= 0.05], default=0)
     return early[0], early[flowing], early[99]
@@ -311,15 +309,33 @@ def ros_environment(domain_id, executor='single'):
 EXECUTORS = ('single', 'events')
 
 
-def arrival_real_time_factor(domain_id, command, env, duration):
-    """Run ``command`` (a sim_node, or a process that hosts one, waiting for a subscriber)
-    with :func:`start_listener` on every topic it publishes: simulated seconds per wall
-    second between the first and the last joint_states to arrive, the listener's counts
-    per topic and the finished process."""
+def run_with_listener(domain_id, command, env, timeout=900):
+    """Run ``command`` (a sim_node, or a process that hosts one) with :func:`start_listener`
+    on every topic it publishes: what the listener heard (its JSON line), the monotonic time
+    the command started and the finished process."""
     listener = start_listener(domain_id)
-    run = subprocess.run(command, env=env, capture_output=True, text=True, timeout=900)
+    started = time.monotonic()
+    run = subprocess.run(command, env=env, capture_output=True, text=True, timeout=timeout)
     heard = json.loads(listener.communicate(timeout=120)[0].strip().splitlines()[-1])
+    return heard, started, run
+
+
+def arrival_real_time_factor(domain_id, command, env, duration):
+    """:func:`run_with_listener` for a run of ``duration`` simulated seconds (``command``
+    waiting for its subscriber): simulated seconds per wall second between the first and the
+    last joint_states to arrive, the listener's counts per topic and the finished process."""
+    heard, _, run = run_with_listener(domain_id, command, env)
     return duration / (heard['last'] - heard['first']), heard['counts'], run
+
+
+def free_running_sim_node(duration, n_links, *parameters):
+    """The command of a sim_node as fast as it goes for ``duration`` simulated seconds, its
+    first state held until the listener subscribes; ``parameters`` as ``name:=value``."""
+    command = [str(BIN / 'sim_node'), '--ros-args']
+    for parameter in ('real_time_factor:=0.0', f'duration:={duration}', f'n_links:={n_links}',
+                      'wait_for_subscribers:=1', *parameters):
+        command += ['-p', parameter]
+    return command
 
 
 def arrived(counts, duration, marker_rate=0.0):
@@ -366,9 +382,7 @@ def bench_lock_step(duration, executor):
 
 def bench_fast_mode(duration, n_links, target, executor):
     factor, counts, _ = arrival_real_time_factor(
-        93, [str(BIN / 'sim_node'), '--ros-args', '-p', 'real_time_factor:=0.0', '-p',
-             f'duration:={duration}', '-p', f'n_links:={n_links}', '-p',
-             'wait_for_subscribers:=1'], ros_environment(93, executor), duration)
+        93, free_running_sim_node(duration, n_links), ros_environment(93, executor), duration)
     row(f'sim_node free-running, N = {n_links}, 100 Hz out', executor, None, factor, 'x',
         factor, target, note=f'real-time factor by arrival, step 0.01; '
                              f'{arrived(counts, duration)}')
@@ -476,9 +490,7 @@ def bench_long_bodies(executor):
         factors = []
         for _ in range(3):
             factor, counts, run = arrival_real_time_factor(
-                domain_id, [str(BIN / 'sim_node'), '--ros-args', '-p', 'real_time_factor:=0.0',
-                            '-p', f'duration:={duration}', '-p', f'n_links:={n_links}',
-                            '-p', 'marker_rate:=10.0', '-p', 'wait_for_subscribers:=1'],
+                domain_id, free_running_sim_node(duration, n_links, 'marker_rate:=10.0'),
                 ros_environment(domain_id, executor), duration)
             factors.append(factor)
         factor = statistics.median(factors)
