@@ -424,6 +424,8 @@ def publish_floor(n_links, domain_id):
     angles = rng.normal(size=(3, n_links - 1))
     endpoints = rng.normal(size=(n_links + 1, 2))
     joint_bytes = conversions.joint_state_serializer(names)
+    for field, values in zip(joint_bytes.fields(), angles):
+        field[:] = values  # as sim_node's readout writes them
     marker_bytes = conversions.body_markers_serializer(n_links + 1)
     pose_bytes = conversions.head_pose_serializer()
     twist_bytes = conversions.head_twist_serializer()
@@ -431,15 +433,14 @@ def publish_floor(n_links, domain_id):
     messages = {'joint_states': JointState(), 'head_pose': PoseStamped(),
                 'head_twist': TwistStamped(), '/clock': Clock()}
     cases = {
-        'joint_states': lambda k: publishers['joint_states'].publish(joint_bytes.fill(
-            k, position=angles[0], velocity=angles[1], effort=angles[2])),
+        'joint_states': lambda k: publishers['joint_states'].publish(joint_bytes.stamped(k)),
         'joint_states (message)': lambda k: publishers['joint_states'].publish(
             conversions.joint_state_msg(k, names, *angles, messages['joint_states'])),
         'head_pose': lambda k: publishers['head_pose'].publish(conversions.head_pose_bytes(
             pose_bytes, k, 1.0, 2.0, 0.3)),
         'head_twist': lambda k: publishers['head_twist'].publish(conversions.head_twist_bytes(
             twist_bytes, k, 1.0, 2.0, 0.3)),
-        '/clock': lambda k: publishers['/clock'].publish(clock_bytes.fill(k)),
+        '/clock': lambda k: publishers['/clock'].publish(clock_bytes.stamped(k)),
         'head_pose (message)': lambda k: publishers['head_pose'].publish(
             conversions.head_pose_msg(k, 1.0, 2.0, 0.3, msg=messages['head_pose'])),
         'head_twist (message)': lambda k: publishers['head_twist'].publish(
@@ -470,15 +471,23 @@ def bench_long_bodies(executor):
     marker arrays per simulated second, a listener on every topic in another process: the
     real-time factor by arrival, and the floor (RK4 alone, one publish of each message)."""
     from multileg_ros.core.simulator import ChainSimulator
+    from multileg_ros.ros.conversions import joint_state_serializer
+    from multileg_ros.ros.urdf import joint_names
     for n_links, duration, target, domain_id in ((400, 60.0, 60, 94), (1000, 30.0, 30, 95)):
         sim = ChainSimulator(ChainParameters(n_links=n_links), 0.01)
         sim.advance(10)
         rk4_ms = median_time(lambda: sim.advance(100), 5) * 1e3
+        fields = joint_state_serializer(joint_names(n_links)).fields()
+        readout_us = 1e6 * (median_time(lambda: (sim.joint_readout(out=fields), sim.head_pose(),
+                                                 sim.head_velocity()), 5, 1000)
+                            + median_time(sim.link_endpoints, 5, 100) / 10)
         costs = publish_floor(n_links, domain_id)
         per_second_ms = rk4_ms + 1e-3 * (100 * sum(costs[t] for t in (
             'joint_states', 'head_pose', 'head_twist', '/clock')) + 10 * costs['body_markers'])
         label = f'N = {n_links}'
         row(f'floor {label}: RK4, 1 s simulated (100 steps)', '', None, rk4_ms, 'ms')
+        row(f'sim_node N = {n_links}: readouts of a state', '', None, readout_us, 'us',
+            note='joints written into their message, head pose and twist; link ends / 10')
         for name in ('joint_states', 'body_markers'):
             row(f'floor {label}: publish {name}', 'a message (before)',
                 costs[f'{name} (message)'], costs[name], 'us',

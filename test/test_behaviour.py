@@ -7,12 +7,12 @@ Recorded: a short lock-step ``multileg demo``, each topic of each gait's bag mes
 message (its stamps are simulated time, so the bytes repeat; they are the same on every
 numeric stack recorded), and its metrics.json; ``multileg reproduce``'s metrics.json; a
 sweep's CSV table; ``multileg critical`` with a bracket (value, type and mode).  The last
-three differ in the last bits between numeric stacks (numpy, scipy, numba), so they are
-recorded per stack and compared byte for byte on a recorded stack; on another one they must
-agree to 1e-9 with the first stack in the record.  On some stacks they also differ with the
-CPU that numba compiles for (numba 0.59's LLVM vectorises by the CPU's features): a record
-made on one CPU (``per_cpu``, keyed by stack and numba's host CPU name) is then compared on
-that CPU, and agrees with the stack's first record to 1e-9, which --write checks.
+three differ in the last bits between numeric stacks (numpy, scipy, numba) and between the
+CPUs numba compiles for (its LLVM vectorises by the CPU's features), so they are recorded per
+stack and CPU (``per_cpu``, keyed by the stack and numba's host CPU name) and compared byte
+for byte there.  On a CPU or a stack not recorded they must agree to 1e-9 with the stack's
+first record (``per_stack``), or with the first stack's; --write checks that agreement
+before it records a new CPU.
 """
 
 import hashlib
@@ -129,13 +129,9 @@ def test_outputs_equal_those_recorded_before(case, tmp_path):
     reference = json.loads(REFERENCE.read_text())
     stacks, per_cpu = reference['per_stack'], reference.get('per_cpu', {})
     outputs = PER_STACK[case](tmp_path)
-    if stack_on_this_cpu() in per_cpu:
+    if case in per_cpu.get(stack_on_this_cpu(), {}):
         assert outputs == per_cpu[stack_on_this_cpu()][case]
-        assert_close(outputs, stacks[numeric_stack()][case])
-    elif numeric_stack() in stacks:
-        assert outputs == stacks[numeric_stack()][case]
-    else:
-        assert_close(outputs, next(iter(stacks.values()))[case])
+    assert_close(outputs, stacks.get(numeric_stack(), next(iter(stacks.values())))[case])
 
 
 if __name__ == '__main__':
@@ -144,21 +140,18 @@ if __name__ == '__main__':
         raise SystemExit('usage: python test/test_behaviour.py --write')
     reference = (json.loads(REFERENCE.read_text()) if REFERENCE.exists()
                  else {'every_stack': {}, 'per_stack': {}})
-    for cases, recorded in ((SAME_ON_EVERY_STACK, reference['every_stack']),
-                            (PER_STACK, reference['per_stack'].setdefault(numeric_stack(), {}))):
-        for name, case in cases.items():
-            with tempfile.TemporaryDirectory() as directory:
-                outputs = case(Path(directory))
-            if recorded.get(name, outputs) != outputs:
-                if cases is SAME_ON_EVERY_STACK:
-                    raise SystemExit(f'{name} differs from its record on another stack')
-                # The stack's record, made on another CPU: this CPU's, if it agrees to 1e-9.
-                assert_close(outputs, recorded[name])
-                reference.setdefault('per_cpu', {}).setdefault(stack_on_this_cpu(), {})[
-                    name] = outputs
-                print(name, 'recorded for', stack_on_this_cpu(), flush=True)
-                continue
-            recorded[name] = outputs
-            print(name, 'recorded', flush=True)
+    for name, case in SAME_ON_EVERY_STACK.items():
+        with tempfile.TemporaryDirectory() as directory:
+            outputs = case(Path(directory))
+        if reference['every_stack'].setdefault(name, outputs) != outputs:
+            raise SystemExit(f'{name} differs from its record on another stack')
+    stack_records = reference['per_stack'].setdefault(numeric_stack(), {})
+    cpu_records = reference.setdefault('per_cpu', {}).setdefault(stack_on_this_cpu(), {})
+    for name, case in PER_STACK.items():
+        with tempfile.TemporaryDirectory() as directory:
+            outputs = case(Path(directory))
+        assert_close(outputs, stack_records.setdefault(name, outputs))
+        cpu_records[name] = outputs
+        print(name, 'recorded for', stack_on_this_cpu(), flush=True)
     REFERENCE.parent.mkdir(exist_ok=True)
     REFERENCE.write_text(json.dumps(reference, indent=1, sort_keys=True) + '\n')

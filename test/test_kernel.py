@@ -208,23 +208,48 @@ def test_a_body_that_turns_non_finite_is_named_with_its_time_and_first_bad_coord
 
 
 def test_a_simulator_has_its_kernel_when_made_and_every_command_reuses_it():
-    """Made, a simulator has loaded (on a first start: compiled) its one compiled stepping
-    function, so that no compilation stalls a node's first steps; commands of any origin
-    (a list, a message's array.array, a read-only buffer) reuse that one specialization."""
+    """Made, a simulator has loaded (on a first start: compiled) its compiled stepping and
+    readout functions, so that no compilation stalls a node's first steps; commands of any
+    origin (a list, a message's array.array, a read-only buffer) and readouts into a
+    message's bytes reuse those specializations."""
     script = '\n'.join((
         'import array, numpy as np',
-        'from multileg_ros.core import integrators',
+        'from multileg_ros.core import integrators, kernel',
         'from multileg_ros.core.model import ChainParameters',
         'from multileg_ros.core.simulator import ChainSimulator',
-        'before = len(integrators.rk4_advance.signatures)',
+        'compiled = (integrators.rk4_advance, kernel.joint_readout_into)',
+        'def count(): return [len(function.signatures) for function in compiled]',
+        'before = count()',
         'sim = ChainSimulator(ChainParameters(n_links=6), 0.01)',
-        'made = len(integrators.rk4_advance.signatures)',
+        'made = count()',
         'for command in ([0.5] * 6, array.array("d", [1.0] * 6),',
         '                np.frombuffer(np.full(6, 1.5).tobytes())):',
         '    sim.set_forces(command)',
         '    assert sim.advance(3)',
-        'print(before, made, len(integrators.rk4_advance.signatures))'))
+        'message = bytearray(4 + 3 * 8 * 5)  # doubles 4 bytes off, as in a CDR message',
+        'sim.joint_readout(out=[np.frombuffer(message, np.float64, 5, 4 + 40 * k)',
+        '                       for k in range(3)])',
+        'assert any(message) and sim.joint_readout()[0].size == 5',
+        'print(*before, *made, *count())'))
     run = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
                          timeout=300)
     assert run.returncode == 0, run.stderr
-    assert run.stdout.split() == ['0', '1', '1']
+    assert run.stdout.split() == ['0', '0', '1', '1', '1', '1']
+
+
+def test_the_compiled_joint_readout_is_the_models_numpy_readout():
+    """What sim_node publishes of the joints is the model's vectorised readout, bit for bit,
+    whether it returns new arrays or writes into the caller's."""
+    params = ChainParameters(n_links=23, **UNUSUAL_BODY)
+    sim = ChainSimulator(params, 0.01, 0.4, 0.3, 5)
+    sim.set_forces(np.linspace(-2.0, 3.0, 23))
+    assert sim.advance(250)
+    q, qd = sim.q, sim.qd
+    expected = (model.joint_angles(q), model.joint_velocities(qd),
+                model.joint_torques(q, qd, params))
+    out = tuple(np.full(22, np.nan) for _ in range(3))
+    assert sim.joint_readout(out=out) is out
+    for returned, written, reference in zip(sim.joint_readout(), out, expected):
+        np.testing.assert_array_equal(returned, reference)
+        np.testing.assert_array_equal(written, reference)
+    assert np.abs(expected[0]).max() > 0.01 and np.abs(expected[2]).max() > 0.01

@@ -258,6 +258,41 @@ def test_a_controller_sees_offline_what_the_node_reads_from_the_messages():
     assert np.abs(offline.q - sim.q).max() < 1e-12  # what the topics carry is the state
 
 
+def test_a_serialized_message_written_in_place_holds_each_publish_its_own_values():
+    """sim_node writes its joint readout into the message's fields and refills the pose and
+    twist for each publish: every publish is the message of that instant's values, with
+    nothing left of an earlier one (nor of the template's marker values)."""
+    from rclpy.serialization import deserialize_message
+    from geometry_msgs.msg import PoseStamped, TwistStamped
+    from sensor_msgs.msg import JointState
+    from multileg_ros.core.model import ChainParameters
+    from multileg_ros.core.simulator import ChainSimulator
+    from multileg_ros.ros.urdf import joint_names
+    names = joint_names(12)
+    sim = ChainSimulator(ChainParameters(n_links=12), 0.01, 0.3, 0.2, 4)
+    sim.set_forces(np.ones(12))
+    joint_bytes = conversions.joint_state_serializer(names)
+    fields = joint_bytes.fields()
+    pose_bytes = conversions.head_pose_serializer()
+    twist_bytes = conversions.head_twist_serializer()
+    published = set()
+    for _ in range(3):
+        assert sim.advance(40)
+        stamp, pose, velocity = sim.time_ns, sim.head_pose(), sim.head_velocity()
+        sim.joint_readout(out=fields)
+        joints = joint_bytes.stamped(stamp)
+        pose_data = conversions.head_pose_bytes(pose_bytes, stamp, *pose)
+        twist_data = conversions.head_twist_bytes(twist_bytes, stamp, *velocity)
+        assert deserialize_message(joints, JointState) == conversions.joint_state_msg(
+            stamp, names, *sim.joint_readout())
+        assert deserialize_message(pose_data, PoseStamped) == conversions.head_pose_msg(
+            stamp, *pose)
+        assert deserialize_message(twist_data, TwistStamped) == conversions.head_twist_msg(
+            stamp, *velocity)
+        published |= {joints, pose_data, twist_data}
+    assert len(published) == 9
+
+
 @pytest.mark.parametrize('n_links', [10, 1000])
 def test_serialized_states_are_the_messages_they_stand_for(n_links):
     """sim_node publishes its states as bytes serialized once and refilled: they hold the

@@ -26,8 +26,8 @@ import numba
 import numpy as np
 
 __all__ = ['PHYSICAL_FIELDS', 'WORK_COLUMNS', 'physical_array', 'new_workspace',
-           'state_derivative', 'wave_forces_into', 'held_time', 'wave_samples_into',
-           'accelerations', 'copy_into', 'first_non_finite']
+           'state_derivative', 'joint_readout_into', 'wave_forces_into', 'held_time',
+           'wave_samples_into', 'accelerations', 'copy_into', 'first_non_finite']
 
 #: Order of the physical parameters in the array the kernel takes.
 PHYSICAL_FIELDS = ('mass', 'yaw_inertia', 'link_length', 'spring_stiffness',
@@ -234,6 +234,35 @@ def state_derivative(state, forces, physical, work, out):
                        - half * (alpha * sin_t + omega_sq * cos_t))
     acceleration[1] = (inv_mass * (work[0, LOAD_Y] + work[0, FORCE_Y])
                        + half * (alpha * cos_t - omega_sq * sin_t))
+
+
+@jit
+def joint_readout_into(state, physical, angles, rates, torques):
+    """What a joint sensor reads, written to ``angles``, ``rates`` and ``torques``.
+
+    The arithmetic of :func:`multileg_ros.core.model.joint_angles`,
+    :func:`~multileg_ros.core.model.joint_velocities` and
+    :func:`~multileg_ros.core.model.joint_torques`, without their temporaries.
+
+    Parameters
+    ----------
+    state : ndarray, shape (2 (N+2),)
+        ``[q, qd]``.
+    physical : ndarray, shape (7,)
+        :func:`physical_array`.
+    angles, rates, torques : ndarray, shape (N-1,)
+        Joint angles ``phi_j = theta_j - theta_{j+1}`` [rad], their rates [rad/s] and the
+        spring and damper torque ``-(k phi_j + d phi_dot_j)`` [N m].
+    """
+    n_coordinates = state.shape[0] // 2
+    stiffness = physical[3]
+    damping = physical[4]
+    for j in range(n_coordinates - 3):
+        angle = state[2 + j] - state[3 + j]
+        rate = state[n_coordinates + 2 + j] - state[n_coordinates + 3 + j]
+        angles[j] = angle
+        rates[j] = rate
+        torques[j] = -(stiffness * angle + damping * rate)
 
 
 @jit

@@ -10,7 +10,7 @@ import numpy as np
 
 from multileg_ros.core import integrators, model
 from multileg_ros.core.model import coordinate_name
-from multileg_ros.core.kernel import first_non_finite, new_workspace
+from multileg_ros.core.kernel import first_non_finite, joint_readout_into, new_workspace
 from multileg_ros.core.simulation import (PAPER_INITIAL_ANGLE, initial_state, require_positive,
                                           split_state)
 
@@ -74,9 +74,10 @@ class ChainSimulator:
             raise ValueError(f'step must be a whole number of nanoseconds, got {step}')
         self.forces = np.zeros(params.n_links)
         self.reset(initial_angle, perturbation, seed)
-        # Zero steps: numba loads the kernel now (compiles it, on a first start), not in the
-        # middle of the first steps a node times or publishes.
+        # Zero steps and a readout: numba loads the kernel now (compiles it, on a first
+        # start), not in the middle of the first steps a node times or publishes.
         self.advance(0)
+        self.joint_readout()
 
     def reset(self, initial_angle=None, perturbation=None, seed=None):
         """Back to the initial state at time 0 (arguments left ``None`` keep their values)."""
@@ -141,11 +142,15 @@ class ChainSimulator:
     def qd(self):
         return split_state(self.state, self.params)[1]
 
-    def joint_readout(self):
-        """Joint angles [rad], rates [rad/s] and spring + damper torques, each ``(N-1,)``."""
-        q, qd = self.q, self.qd
-        return (model.joint_angles(q), model.joint_velocities(qd),
-                model.joint_torques(q, qd, self.params))
+    def joint_readout(self, out=None):
+        """Joint angles [rad], rates [rad/s] and spring + damper torques, each ``(N-1,)``.
+
+        ``out``: three float arrays to write them to (a message's buffer, say), returned.
+        """
+        if out is None:
+            out = tuple(np.empty(self.params.n_links - 1) for _ in range(3))
+        joint_readout_into(self.state, self.params.physical, *out)
+        return out
 
     def head_pose(self):
         """Head point and head-link yaw: ``(x, y, yaw)``."""

@@ -208,7 +208,6 @@ class SerializedMessage:
         from rclpy.serialization import serialize_message
         for index, stamp in enumerate(stamps):
             stamp(template).sec, stamp(template).nanosec = 0x5EC0_0000 + index, 0x0DEC_0000
-        self.array_offsets = {}
         markers = {}
         for number, (name, (set_marker, width)) in enumerate(arrays.items()):
             length = set_marker(template, None)
@@ -216,15 +215,24 @@ class SerializedMessage:
             set_marker(template, values)
             markers[name] = (values, width)
         self.template = canonical_bytes(serialize_message(template), type(template))
-        self._buffer = None
         order = '<' if self.template[1] == 1 else '>'
-        self.order = order
+        if np.dtype(f'{order}f8') != np.dtype(np.float64):
+            raise RuntimeError('the serialized template is not in the byte order of this host')
         self.stamp_offsets = [self._find(np.array([0x5EC0_0000 + index, 0x0DEC_0000],
-                                                  dtype=f'{order}u4'), 'a stamp')
+                                                  dtype=np.uint32), 'a stamp')
                               for index in range(len(stamps))]
+        self.array_offsets = {}
         for name, (values, width) in markers.items():
-            offset = self._find(values.astype(f'{order}f8'), name) if len(values) else 0
+            offset = self._find(values, name) if len(values) else 0
             self.array_offsets[name] = (offset, len(values) // width, width)
+        self._buffer = bytearray(self.template)
+        self._stamps = [np.frombuffer(self._buffer, np.uint32, 2, offset)
+                        for offset in self.stamp_offsets]
+        self._arrays = {}
+        for name, (offset, length, width) in self.array_offsets.items():
+            view = np.frombuffer(self._buffer, np.float64, length * width, offset)
+            view[:] = 0.0
+            self._arrays[name] = view.reshape(length, width) if width > 1 else view
 
     def _find(self, values, what):
         offset = self.template.find(values.tobytes())
@@ -232,25 +240,31 @@ class SerializedMessage:
             raise RuntimeError(f'{what} is not once in the serialized template')
         return offset
 
-    def fill(self, time_ns, **arrays):
-        """The message's bytes with every stamp at ``time_ns`` and the ``arrays`` (by name,
-        each ``(length, width)`` or flat) in place; an array not given keeps its last
-        values."""
-        if self._buffer is None:
-            self._buffer = bytearray(self.template)
-            self._stamps = [np.frombuffer(self._buffer, f'{self.order}u4', 2, offset)
-                            for offset in self.stamp_offsets]
-            self._arrays = {name: np.frombuffer(self._buffer, f'{self.order}f8',
-                                                length * width, offset)
-                            for name, (offset, length, width) in self.array_offsets.items()}
+    def field(self, name):
+        """The array ``name`` in the message's bytes, ``(length, width)`` or ``(length,)``
+        for width 1, zero until written: what is written to it goes into the next
+        :meth:`stamped` bytes."""
+        return self._arrays[name]
+
+    def fields(self):
+        """Every array, as :meth:`field` gives it, in the order of the ``arrays`` given."""
+        return tuple(self._arrays.values())
+
+    def stamped(self, time_ns):
+        """The message's bytes with every stamp at ``time_ns`` and its arrays as they are."""
         seconds, nanoseconds = split_time_ns(time_ns)
         for stamp in self._stamps:
             stamp[0], stamp[1] = seconds & 0xFFFFFFFF, nanoseconds
+        return bytes(self._buffer)
+
+    def fill(self, time_ns, **arrays):
+        """The message's bytes with every stamp at ``time_ns`` and the ``arrays`` (by name,
+        each of the field's size) in place; an array not given keeps its last values."""
         for name, values in arrays.items():
             view = self._arrays[name]
             if view.size:
-                view[:] = np.asarray(values, dtype=float).reshape(-1)
-        return bytes(self._buffer)
+                view.reshape(-1)[:] = np.asarray(values, dtype=float).reshape(-1)
+        return self.stamped(time_ns)
 
 
 def joint_state_serializer(names, fields=('position', 'velocity', 'effort')):
@@ -299,8 +313,10 @@ def head_pose_serializer(frame_id=WORLD_FRAME):
 
 def head_pose_bytes(serializer, time_ns, x, y, yaw):
     """The bytes of :func:`head_pose_msg` from its :func:`head_pose_serializer`."""
-    z, w = planar_quaternion(yaw)
-    return serializer.fill(time_ns, position=(x, y, 0.0), orientation=(0.0, 0.0, z, w))
+    position, orientation = serializer.field('position'), serializer.field('orientation')
+    position[0], position[1] = x, y
+    orientation[2], orientation[3] = planar_quaternion(yaw)
+    return serializer.stamped(time_ns)
 
 
 def head_twist_serializer(frame_id=WORLD_FRAME):
@@ -315,7 +331,10 @@ def head_twist_serializer(frame_id=WORLD_FRAME):
 
 def head_twist_bytes(serializer, time_ns, vx, vy, yaw_rate):
     """The bytes of :func:`head_twist_msg` from its :func:`head_twist_serializer`."""
-    return serializer.fill(time_ns, linear=(vx, vy, 0.0), angular=(0.0, 0.0, yaw_rate))
+    linear = serializer.field('linear')
+    linear[0], linear[1] = vx, vy
+    serializer.field('angular')[2] = yaw_rate
+    return serializer.stamped(time_ns)
 
 
 def clock_serializer():
@@ -346,9 +365,10 @@ def body_markers_serializer(n_points, frame_id=WORLD_FRAME, width=0.1):
 
 def body_markers_bytes(serializer, time_ns, endpoints):
     """The serialized body markers of ``endpoints`` ``(N+1, 2)`` (z = 0)."""
-    points = np.zeros((len(endpoints), 3))
-    points[:, :2] = endpoints
-    return serializer.fill(time_ns, body=points, joints=points)
+    body, joints = serializer.field('body'), serializer.field('joints')
+    body[:, :2] = endpoints
+    joints[:, :2] = endpoints
+    return serializer.stamped(time_ns)
 
 
 def body_markers_msg(time_ns, endpoints, frame_id=WORLD_FRAME, width=0.1):

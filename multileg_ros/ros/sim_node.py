@@ -169,8 +169,10 @@ class SimNode(Node):
         self.description_pub = publishers['robot_description']
         self.clock_pub = publishers.get('/clock')
         # One message per topic, serialized once; before each publish its stamps and numbers
-        # are rewritten in the bytes (no Python object per joint or marker point).
+        # are rewritten in the bytes (no Python object per joint or marker point); the joint
+        # readout is written straight into its message.
         self.joint_bytes = conversions.joint_state_serializer(self.joint_names)
+        self.joint_fields = self.joint_bytes.fields()  # position, velocity, effort
         self.link_names = link_names(params.n_links)
         self.applied_bytes = conversions.joint_state_serializer(self.link_names, ('effort',))
         self.marker_bytes = conversions.body_markers_serializer(params.n_links + 1,
@@ -406,9 +408,8 @@ class SimNode(Node):
         self.published_states += 1
         sim = self.sim
         stamp = self._stamp_ns()
-        positions, velocities, efforts = sim.joint_readout()
-        self.joint_pub.publish(self.joint_bytes.fill(stamp, position=positions,
-                                                     velocity=velocities, effort=efforts))
+        sim.joint_readout(out=self.joint_fields)
+        self.joint_pub.publish(self.joint_bytes.stamped(stamp))
         self.pose_pub.publish(conversions.head_pose_bytes(self.pose_bytes, stamp,
                                                           *sim.head_pose()))
         self.twist_pub.publish(conversions.head_twist_bytes(self.twist_bytes, stamp,
@@ -441,7 +442,7 @@ class SimNode(Node):
     def _publish_clock(self):
         if self.clock_pub is not None:
             self.published_clock += 1
-            self.clock_pub.publish(self.clock_bytes.fill(self._stamp_ns()))
+            self.clock_pub.publish(self.clock_bytes.stamped(self._stamp_ns()))
 
 
 def main(args=None):
