@@ -221,17 +221,29 @@ def bench_reproduce_process():
             target, note=note)
 
 
-def sim_node_first_states(domain_id, env):
+def sim_node_first_states(domain_id, env, cold=False, attempts=5):
     """Seconds from sim_node's start (real time, 100 states a second) to the arrival of its
     first state, of the state from which they keep coming (no gap of five periods or more
-    after it) and of its 100th, at a listener in another process."""
-    heard, started, run = run_with_listener(
-        domain_id, [str(BIN / 'sim_node'), '--ros-args', '-p', 'duration:=3.0'], env, 120)
-    run.check_returncode()
+    after it) and of its 100th, at a listener in another process; and the number of starts
+    repeated because the listener missed states (it discovered sim_node late: seen here
+    now and then, after a second or two).  ``cold``: each start with an empty numba cache
+    (a new folder in ``env``'s ``NUMBA_CACHE_DIR``)."""
+    for repeated in range(attempts):
+        start_env = (dict(env, NUMBA_CACHE_DIR=str(Path(env['NUMBA_CACHE_DIR']) / str(repeated)))
+                     if cold else env)
+        heard, started, run = run_with_listener(
+            domain_id, [str(BIN / 'sim_node'), '--ros-args', '-p', 'duration:=3.0'], start_env,
+            120)
+        run.check_returncode()
+        if heard['counts']['joint_states'] == 301:
+            break
+    else:
+        raise SystemExit(f'sim_node first start: the listener missed states in {attempts} '
+                         'starts in a row')
     early = [arrival - started for arrival in heard['early']]
     gaps = [later - earlier for earlier, later in zip(early, early[1:])]
     flowing = max([k + 1 for k, gap in enumerate(gaps) if gap >= 0.05], default=0)
-    return early[0], early[flowing], early[99]
+    return early[0], early[flowing], early[99], repeated
 
 
 def bench_sim_node_first_start():
@@ -243,12 +255,16 @@ def bench_sim_node_first_start():
         sim_node_first_states(96, warm_env)  # fills the warm cache
         for k in range(3):
             cold_env = dict(warm_env, NUMBA_CACHE_DIR=str(Path(scratch) / f'cold{k}'))
-            starts['cold'].append(sim_node_first_states(96, cold_env))
+            starts['cold'].append(sim_node_first_states(96, cold_env, cold=True))
             starts['warm'].append(sim_node_first_states(96, warm_env))
     for label, runs in starts.items():
-        first, flowing, hundredth = (statistics.median(values) for values in zip(*runs))
+        *times, repeats = zip(*runs)
+        first, flowing, hundredth = (statistics.median(values) for values in times)
+        repeated = sum(repeats)
         row(f'sim_node start, {label}: states flowing', '', None, flowing, 's', flowing, 2.5,
-            note=f'first state at {first:.2f} s (median of 3)', at_most=True)
+            note=f'first state at {first:.2f} s (median of 3)'
+                 + (f'; {repeated} more starts, where the listener discovered sim_node late'
+                    if repeated else ''), at_most=True)
         row(f'sim_node start, {label}: 100th state', '', None, hundredth, 's', hundredth,
             3.5, note='at 100 Hz, at a listener in another process', at_most=True)
 
