@@ -9,7 +9,10 @@ sys.path.insert(0, str(pathlib.Path(__file__).parent))
 
 import pytest  # noqa: E402
 
-from ros_helpers import fresh_domain_id, kill_leftovers, Participant  # noqa: E402
+from helpers import fresh_domain_id, kill_leftovers, Participant  # noqa: E402
+
+# The tiers (test/tiers.py); pytester runs that plugin on a suite of its own.
+pytest_plugins = ['tiers', 'pytester']
 
 
 @pytest.fixture

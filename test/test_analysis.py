@@ -5,6 +5,8 @@ import pytest
 
 from multileg_ros.core import analysis
 
+pytestmark = pytest.mark.quick
+
 
 def test_growth_rate_of_a_growing_oscillation():
     time = np.arange(0.0, 200.0, 0.05)

@@ -3,7 +3,6 @@
 import json
 import re
 import shutil
-import subprocess
 import time
 
 import numpy as np
@@ -21,26 +20,13 @@ from multileg_ros.ros.bags import read_run
 from multileg_ros.core.gaits import make_gait
 from multileg_ros.core.model import ChainParameters
 from multileg_ros.core.simulation import simulate
-from ros_helpers import BIN, Output, start_console_script, stop
+from helpers import (bag_counts, finish, gait_recording, multileg, Output, read_bag,
+                     recorder_counts, start_console_script, start_recorder, stop)
 
 TYPESTORE = get_typestore(Stores.ROS2_KILTED)
 
 
-def read_bag(path):
-    """{topic: [(log time, message)]} with rosbags."""
-    messages = {}
-    with Reader(path) as reader:
-        for connection, timestamp, raw in reader.messages():
-            msg = TYPESTORE.deserialize_cdr(raw, connection.msgtype)
-            messages.setdefault(connection.topic, []).append((timestamp, msg))
-    return messages
-
-
-def start_recorder(output, domain_id, **parameters):
-    return start_console_script('bag_recorder', {'output': str(output), **parameters},
-                                domain_id)
-
-
+@pytest.mark.nodes
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
 def test_round_trip_of_every_recorded_type(tmp_path, participant, domain_id, storage):
     bag = tmp_path / 'bag'
@@ -102,49 +88,11 @@ def test_round_trip_of_every_recorded_type(tmp_path, participant, domain_id, sto
     assert metadata.count('RIHS01_') >= 5
 
 
-def finish(process, timeout):
-    """Wait for a process to end by itself (stopping it on failure); returns its output."""
-    try:
-        return process.communicate(timeout=timeout)[0]
-    except BaseException:
-        stop(process)
-        raise
-
-
-def lock_step_recording(bag, domain_id, label, duration, perturbation, driver,
-                        driver_parameters, steps_per_command=5):
-    """A lock-step bag of sim_node driven by ``driver`` (gait_node or controller_node);
-    returns sim_node's and the driver's output."""
-    recorder = start_recorder(bag, domain_id, label=label, use_sim_time=True)
-    sim = start_console_script('sim_node', {
-        'lock_step': True, 'duration': duration, 'steps_per_command': steps_per_command,
-        'publish_rate': 100.0 / steps_per_command, 'wait_for_subscribers': 1,
-        'perturbation': perturbation}, domain_id)
-    driving = start_console_script(driver, {'lock_step': True, **driver_parameters},
-                                   domain_id)
-    try:
-        sim_output = finish(sim, 300)
-    finally:
-        driver_status, driver_log = stop(driving)
-        recorder_status, recorder_log = stop(recorder)
-    assert (sim.returncode, driver_status, recorder_status) == (0, 0, 0), (
-        sim_output + driver_log + recorder_log)
-    return sim_output, driver_log
-
-
-def run_lock_step_recording(tmp_path, domain_id, gait, duration, perturbation,
-                            steps_per_command=5):
-    bag = tmp_path / gait
-    sim_output, _ = lock_step_recording(bag, domain_id, gait, duration, perturbation,
-                                        'gait_node', {'gait': gait}, steps_per_command)
-    return bag, sim_output
-
-
+@pytest.mark.slow
 def test_bag_metrics_equal_offline_simulation(tmp_path, domain_id):
-    bag, _ = run_lock_step_recording(tmp_path, domain_id, 'direct', 40.0, 1e-3)
+    bag, _ = gait_recording(tmp_path, domain_id, 'direct', 40.0, 1e-3)
     out = tmp_path / 'metrics.json'
-    analyzed = subprocess.run([str(BIN / 'multileg'), 'analyze', str(bag), '--json', str(out)],
-                              capture_output=True, text=True)
+    analyzed = multileg('analyze', bag, '--json', out)
     assert analyzed.returncode == 0, analyzed.stderr
     from_bag = json.loads(out.read_text())['direct']
     offline = simulate(ChainParameters(), make_gait('direct'), 40.0, method='rk4', step=0.01,
@@ -161,11 +109,14 @@ def test_bag_metrics_equal_offline_simulation(tmp_path, domain_id):
     np.testing.assert_allclose(run.q, offline.q, rtol=0, atol=1e-9)
 
 
+@pytest.mark.nodes
 def test_nothing_lost_at_1khz(tmp_path, domain_id):
+    """Four seconds at 1 kHz in real time: four times the states a publisher of sim_node
+    holds for a reader (its QoS depth, 1000), every one of them in the bag."""
     bag = tmp_path / 'fast'
     recorder = start_recorder(bag, domain_id)
     sim = start_console_script('sim_node', {
-        'integration_step': 0.001, 'publish_rate': 1000.0, 'duration': 10.0,
+        'integration_step': 0.001, 'publish_rate': 1000.0, 'duration': 4.0,
         'wait_for_subscribers': 1}, domain_id)
     try:
         sim_output = finish(sim, 120)
@@ -173,13 +124,14 @@ def test_nothing_lost_at_1khz(tmp_path, domain_id):
         recorder_status, recorder_log = stop(recorder)
     assert sim.returncode == 0 and recorder_status == 0, sim_output + recorder_log
     published = int(re.search(r'after publishing (\d+) states', sim_output).group(1))
-    assert published == 10001
+    assert published == 4001
     recorded = read_bag(bag)
     assert len(recorded['/joint_states']) == published
     stamps = [conversions.time_ns_of(m.header.stamp) for _, m in recorded['/joint_states']]
     assert len(set(stamps)) == published
 
 
+@pytest.mark.nodes
 def test_a_stopping_recorder_writes_what_it_has_received(tmp_path, ros_context):
     """Messages a reliable publisher saw acknowledged are in the bag, even when the recorder
     stops before its executor took them."""
@@ -214,8 +166,11 @@ def test_a_stopping_recorder_writes_what_it_has_received(tmp_path, ros_context):
     assert [m.header.stamp.sec for _, m in recorded] == list(range(50))
 
 
+@pytest.mark.nodes
 @pytest.mark.parametrize('signal_number', [2, 15])
 def test_interrupted_recorder_leaves_a_whole_bag(tmp_path, domain_id, signal_number):
+    """A second into its recording, the recorder is interrupted: the bag holds every message
+    its closing line counts (at least the first it said it recorded), each state whole."""
     bag = tmp_path / 'interrupted'
     recorder = start_recorder(bag, domain_id)
     sim = start_console_script('sim_node', {'publish_rate': 100.0}, domain_id)
@@ -230,12 +185,13 @@ def test_interrupted_recorder_leaves_a_whole_bag(tmp_path, domain_id, signal_num
     finally:
         stop(sim)
     assert recorder.returncode == 0, output
-    recorded = read_bag(bag)
-    joints = recorded['/joint_states']
-    assert len(joints) > 50
+    written = recorder_counts(output)
+    assert bag_counts(bag) == written and written['/joint_states'] >= 1
+    joints = read_bag(bag)['/joint_states']
     assert all(len(m.position) == 9 and len(m.name) == 9 for _, m in joints)
 
 
+@pytest.mark.nodes
 def test_recorder_refuses_to_overwrite(tmp_path, domain_id):
     bag = tmp_path / 'taken'
     bag.mkdir()
@@ -255,6 +211,7 @@ def make_bag(path, topics):
                 writer.write(connection, k, TYPESTORE.serialize_cdr(msg, msgtype))
 
 
+@pytest.mark.slow
 def test_bad_bags_give_one_readable_line(tmp_path, domain_id):
     String = TYPESTORE.types['std_msgs/msg/String']
     Float64MultiArray_ = TYPESTORE.types['std_msgs/msg/Float64MultiArray']
@@ -264,7 +221,7 @@ def test_bad_bags_give_one_readable_line(tmp_path, domain_id):
     no_state = tmp_path / 'no_state'
     make_bag(no_state, [('/link_forces', 'std_msgs/msg/Float64MultiArray',
                          [Float64MultiArray_(layout=layout, data=np.array([1.0]))])])
-    good, _ = run_lock_step_recording(tmp_path, domain_id, 'constant', 2.0, 0.0)
+    good, _ = gait_recording(tmp_path, domain_id, 'constant', 2.0, 0.0)
     truncated = tmp_path / 'truncated'
     shutil.copytree(good, truncated)
     for mcap in truncated.glob('*.mcap'):
@@ -282,16 +239,15 @@ def test_bad_bags_give_one_readable_line(tmp_path, domain_id):
     }
     for path, message in cases.items():
         for command in (['analyze', path], ['plot', path, '--out', str(tmp_path / 'figs')]):
-            result = subprocess.run([str(BIN / 'multileg')] + command, capture_output=True,
-                                    text=True)
+            result = multileg(*command)
             assert result.returncode == 2, (command, result.stderr)
             lines = result.stderr.strip().splitlines()
             assert len(lines) == 1 and message in lines[0], (command, result.stderr)
-    ok = subprocess.run([str(BIN / 'multileg'), 'analyze', str(good)], capture_output=True,
-                        text=True)
+    ok = multileg('analyze', good)
     assert ok.returncode == 0 and 'constant' in ok.stdout
 
 
+@pytest.mark.nodes
 def test_lock_step_recording_holds_every_message_with_its_qos(tmp_path, domain_id):
     """Recorder first, then a lock-step run that waits for it: every message of every topic
     is in the bag, and each topic carries the QoS its publisher offered (for replay)."""
@@ -305,6 +261,8 @@ def test_lock_step_recording_holds_every_message_with_its_qos(tmp_path, domain_i
     gait = start_console_script('gait_node', {'lock_step': True, 'gait': 'direct'}, domain_id)
     try:
         sim_output, _ = sim.communicate(timeout=120)
+        # The gait's last command reaches the recorder as it reached sim_node; no message
+        # says so, and a gait stopped before that delivery would take it with it.
         time.sleep(1.0)
     finally:
         gait_status, gait_output = stop(gait)
@@ -345,6 +303,7 @@ def record_a_short_run(bag, participant, domain_id, **recorder_parameters):
     return log
 
 
+@pytest.mark.nodes
 def test_a_bag_for_humble_is_what_humbles_reader_opens(tmp_path, participant, domain_id):
     import humble_rosbag2
     bag = tmp_path / 'humble'
@@ -376,6 +335,7 @@ def test_a_bag_for_humble_is_what_humbles_reader_opens(tmp_path, participant, do
     assert offsets_ns.tolist() == [s - whole_states[0] for s in whole_states]
 
 
+@pytest.mark.nodes
 def test_the_humble_reader_refuses_what_humble_cannot_open(tmp_path, participant, domain_id):
     """This distribution's default bag (metadata 9: QoS as a list; MCAP) is no Humble bag."""
     import humble_rosbag2
@@ -392,6 +352,7 @@ def test_the_humble_reader_refuses_what_humble_cannot_open(tmp_path, participant
         humble_rosbag2.read_messages(patched, humble_rosbag2.read_metadata(patched))
 
 
+@pytest.mark.quick
 @pytest.mark.parametrize('environ, expected', [({'ROS_DISTRO': 'humble'}, 'humble'),
                                                ({'ROS_DISTRO': 'Jazzy '}, 'jazzy')])
 def test_the_running_distribution_is_ros_distro_where_set(environ, expected):
@@ -399,6 +360,7 @@ def test_the_running_distribution_is_ros_distro_where_set(environ, expected):
     assert running_distribution(environ) == expected
 
 
+@pytest.mark.quick
 def test_without_ros_distro_it_is_the_installed_rclpys():
     """rclpy's own version names the distribution: 7.x Jazzy, 9.x Kilted (3.x Humble)."""
     import importlib.metadata

@@ -18,7 +18,6 @@ before it records a new CPU.
 import hashlib
 import json
 from pathlib import Path
-import subprocess
 import sys
 
 import numba
@@ -26,7 +25,8 @@ import numpy as np
 import pytest
 import scipy
 
-from ros_helpers import BIN, fresh_domain_id
+import helpers
+from helpers import fresh_domain_id
 
 REFERENCE = Path(__file__).resolve().parent / 'data' / 'behaviour.json'
 GAITS = ('constant', 'direct', 'retrograde')
@@ -35,8 +35,8 @@ CRITICAL = ['--gait', 'direct', '--param', 'k', '--bracket', '1,2']
 
 
 def multileg(*args):
-    result = subprocess.run([str(BIN / 'multileg'), *map(str, args)], capture_output=True,
-                            text=True, timeout=1200)
+    """:func:`helpers.multileg`, which must succeed."""
+    result = helpers.multileg(*args, timeout=1200)
     assert result.returncode == 0, result.stderr
     return result
 
@@ -74,7 +74,9 @@ def assert_close(outputs, expected):
 
 
 def reproduce(out):
-    multileg('reproduce', '--out', out)
+    """``multileg reproduce``'s metrics (the session's one run with every default)."""
+    result, out = helpers.paper_reproduction()
+    assert result.returncode == 0, result.stderr
     return {'metrics.json': (out / 'metrics.json').read_text()}
 
 
@@ -95,8 +97,29 @@ def critical(out):
     return {'critical.json': (out / 'critical.json').read_text()}
 
 
+# The example controllers (their compiled forms are held to these in test_controllers).
+CONTROLLERS = {'head_speed': 'multileg_ros.controllers.head_speed:HeadSpeedPI',
+               'phase_feedback': 'multileg_ros.controllers.phase_feedback:PhaseFeedbackGait'}
+
+
+def closed_loop(out):
+    """``multileg simulate --controller`` of each example controller: metrics and every 20th
+    sample of the trajectory (time, q, qd, forces)."""
+    recorded = {}
+    for name, spec in CONTROLLERS.items():
+        multileg('simulate', '--controller', spec, '--form', 'python', '--t-end', '30',
+                 '--perturbation', '1e-3', '--out', out / name)
+        with np.load(out / name / 'trajectory.npz') as trajectory:
+            samples = {key: trajectory[key][::20].tolist()
+                       for key in ('time', 'q', 'qd', 'forces')}
+        recorded[f'{name}/metrics.json'] = (out / name / 'metrics.json').read_text()
+        recorded[f'{name}/trajectory.json'] = json.dumps(samples)
+    return recorded
+
+
 SAME_ON_EVERY_STACK = {'lock_step_demo': lock_step_demo}
-PER_STACK = {'reproduce': reproduce, 'sweep': sweep, 'critical': critical}
+PER_STACK = {'reproduce': reproduce, 'sweep': sweep, 'critical': critical,
+             'closed_loop': closed_loop}
 
 
 def numbers(text):
@@ -118,12 +141,14 @@ def _json_numbers(value):
         yield float(value)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('case', sorted(SAME_ON_EVERY_STACK))
 def test_bags_equal_those_recorded_before(case, tmp_path):
     expected = json.loads(REFERENCE.read_text())['every_stack'][case]
     assert SAME_ON_EVERY_STACK[case](tmp_path) == expected
 
 
+@pytest.mark.quick
 @pytest.mark.parametrize('case', sorted(PER_STACK))
 def test_outputs_equal_those_recorded_before(case, tmp_path):
     reference = json.loads(REFERENCE.read_text())

@@ -3,18 +3,12 @@
 import json
 import os
 import signal
-import subprocess
 import time
 
 import numpy as np
 import pytest
 
-from ros_helpers import BIN, fresh_domain_id, Output
-
-
-def multileg(*args, timeout=600):
-    return subprocess.run([str(BIN / 'multileg'), *map(str, args)], capture_output=True,
-                          text=True, timeout=timeout)
+from helpers import fresh_domain_id, multileg, Output, paper_reproduction, start_multileg
 
 
 def largest(metrics):
@@ -35,13 +29,18 @@ def assert_paper_claims(metrics):
             > direct['late_head_speed'])
 
 
+@pytest.mark.quick
 @pytest.mark.parametrize('extra', [[], ['--perturbation', '1e-6']])
 def test_reproduce_holds_the_papers_claims(tmp_path, extra):
-    result = multileg('reproduce', '--out', tmp_path, *extra)
+    if extra:
+        out = tmp_path
+        result = multileg('reproduce', '--out', out, *extra)
+    else:
+        result, out = paper_reproduction()
     assert result.returncode == 0, result.stderr
     for name in ('fig2.png', 'fig3.png', 'metrics.json'):
-        assert (tmp_path / name).stat().st_size > 1000 or name == 'metrics.json'
-    metrics = json.loads((tmp_path / 'metrics.json').read_text())
+        assert (out / name).stat().st_size > 1000 or name == 'metrics.json'
+    metrics = json.loads((out / 'metrics.json').read_text())
     assert set(metrics) == {'constant', 'direct', 'retrograde'}
     for gait in metrics.values():
         assert set(gait) == {'onset_time', 'late_amplitude', 'late_head_speed', 'growth_rate',
@@ -55,6 +54,7 @@ def test_reproduce_holds_the_papers_claims(tmp_path, extra):
     assert 'done in' in result.stderr
 
 
+@pytest.mark.quick
 def test_simulate_writes_its_outputs(tmp_path):
     result = multileg('simulate', '--gait', 'retrograde', '--t-end', '20', '--out', tmp_path,
                       '--n-links', '5', '--format', 'svg')
@@ -66,6 +66,7 @@ def test_simulate_writes_its_outputs(tmp_path):
     assert set(metrics['retrograde']['late_amplitude']) == {'phi1', 'phi2', 'phi4'}
 
 
+@pytest.mark.quick
 @pytest.mark.parametrize('args, message', [
     (['reproduce', '--out', '{tmp}', '--rtol', '-1'], 'argument --rtol: must be positive'),
     (['reproduce', '--out', '{tmp}', '--n-links', '1'], 'n_links must be at least 2'),
@@ -94,6 +95,7 @@ def test_bad_arguments_give_one_line(tmp_path, args, message):
     assert not (tmp_path / 'out').exists()
 
 
+@pytest.mark.slow
 def test_demo_records_bags_and_holds_the_claims(tmp_path):
     base = min(fresh_domain_id(), 97)
     result = multileg('demo', '--out', tmp_path, '--t-end', '300', '--perturbation', '1e-6',
@@ -114,14 +116,12 @@ def test_demo_records_bags_and_holds_the_claims(tmp_path):
     assert again.returncode == 2 and 'exist already' in again.stderr
 
 
+@pytest.mark.nodes
 @pytest.mark.parametrize('processes', [[], ['--one-process']], ids=['two', 'one'])
 def test_run_starts_both_nodes_and_ctrl_c_ends_all_with_exit_0(tmp_path, processes):
     domain = fresh_domain_id()
-    process = subprocess.Popen([str(BIN / 'multileg'), 'run', '--gait', 'direct',
-                                '--real-time-factor', '5', '--domain-id', str(domain)]
-                               + processes,
-                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                               start_new_session=True)
+    process = start_multileg('run', '--gait', 'direct', '--real-time-factor', '5',
+                             '--domain-id', domain, *processes)
     lines = Output(process)
     # The interruption comes once both nodes run, however slow their start.
     lines.wait_for('[sim_node]: simulating N=10 links', 60.0)
@@ -136,6 +136,7 @@ def test_run_starts_both_nodes_and_ctrl_c_ends_all_with_exit_0(tmp_path, process
     assert 'Traceback' not in output
 
 
+@pytest.mark.nodes
 @pytest.mark.parametrize('processes', [[], ['--one-process']], ids=['two', 'one'])
 def test_run_with_duration_ends_by_itself(tmp_path, processes):
     result = multileg('run', '--gait', 'retrograde', '--duration', '5', '--lock-step',
@@ -178,6 +179,7 @@ def wait_until_gone(pids, timeout):
     return alive
 
 
+@pytest.mark.nodes
 @pytest.mark.parametrize('command, started', [
     (['run', '--gait', 'direct'], '[gait_node]: direct gait for 10 links'),
     (['demo', '--t-end', '600'], 'progress 10 %'),
@@ -187,9 +189,7 @@ def test_sigterm_to_the_command_alone_stops_the_nodes_it_started(tmp_path, comma
     domain = min(fresh_domain_id(), 97)
     if command[0] == 'demo':
         command = command + ['--out', str(tmp_path / 'demo')]
-    process = subprocess.Popen([str(BIN / 'multileg'), *command, '--domain-id', str(domain)],
-                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                               start_new_session=True)
+    process = start_multileg(*command, '--domain-id', domain)
     lines = Output(process)
     lines.wait_for(started, 120.0)
     nodes = process_tree(process.pid)

@@ -36,6 +36,7 @@ class HumbleInvalidParameterValueException(Exception):
                 value=value, reason=reason), parameter, *args)
 
 
+@pytest.mark.quick
 def test_refusal_text_reads_humbles_exception_as_this_distributions():
     from rclpy.exceptions import InvalidParameterValueException
     from multileg_ros.ros.node_parameters import refusal_text
@@ -48,6 +49,7 @@ def test_refusal_text_reads_humbles_exception_as_this_distributions():
     assert refusal_text(other) == 'offset = x refused: not a number'
 
 
+@pytest.mark.nodes
 @pytest.mark.parametrize('humble', [False, True])
 def test_a_run_time_change_reaches_the_node_with_and_without_post_set_callbacks(
         monkeypatch, ros_context, humble):
@@ -72,6 +74,7 @@ def test_a_run_time_change_reaches_the_node_with_and_without_post_set_callbacks(
         node.destroy_node()
 
 
+@pytest.mark.nodes
 @pytest.mark.parametrize('humble', [False, True])
 def test_publishers_without_event_handlers_with_and_without_rclpy_event_handler(
         monkeypatch, ros_context, humble):
@@ -102,6 +105,7 @@ def test_publishers_without_event_handlers_with_and_without_rclpy_event_handler(
         node.destroy_node()
 
 
+@pytest.mark.nodes
 def test_no_executor_beyond_humbles_is_needed(monkeypatch, ros_context):
     from multileg_ros.ros import node_main
     from rclpy.executors import SingleThreadedExecutor
@@ -112,6 +116,7 @@ def test_no_executor_beyond_humbles_is_needed(monkeypatch, ros_context):
         node_main.make_executor(ros_context, 'multi')
 
 
+@pytest.mark.quick
 def test_the_package_needs_no_python_newer_than_3_10():
     """vermin's verdict on every module, test and benchmark."""
     paths = [str(REPO / folder) for folder in ('multileg_ros', 'test', 'benchmarks')]
@@ -158,6 +163,7 @@ def numpy_uses(tree):
                 yield parts, {k.arg for k in call.keywords} if call else set()
 
 
+@pytest.mark.quick
 def test_the_package_needs_no_numpy_newer_than_1_21():
     found = []
     for path in SOURCES:
@@ -170,6 +176,7 @@ def test_the_package_needs_no_numpy_newer_than_1_21():
     assert not found, found
 
 
+@pytest.mark.quick
 def test_the_numpy_check_sees_what_it_looks_for():
     tree = ast.parse('import numpy as xp\nxp.trapezoid(y)\nxp.quantile(a, 0.5, method="x")\n'
                      'xp.linalg.vector_norm(v)\n')

@@ -2,7 +2,6 @@
 form, refusals, and a lock-step ROS run against the offline run."""
 
 from pathlib import Path
-import subprocess
 
 import numpy as np
 import pytest
@@ -12,8 +11,7 @@ from multileg_ros.core.gaits import make_gait
 from multileg_ros.core.model import ChainParameters
 from multileg_ros.core.simulation import simulate
 from multileg_ros.ros.bags import read_run
-from ros_helpers import BIN, fresh_domain_id
-from test_bags import lock_step_recording
+from helpers import fresh_domain_id, lock_step_recording, multileg
 
 HEAD_SPEED = 'multileg_ros.controllers.head_speed:HeadSpeedPI'
 PHASE_FEEDBACK = 'multileg_ros.controllers.phase_feedback:PhaseFeedbackGait'
@@ -21,11 +19,7 @@ FAILING = f'{Path(__file__).parent / "controller_examples.py"}:Failing'
 PARAMS = ChainParameters()
 
 
-def multileg(*args):
-    return subprocess.run([str(BIN / 'multileg'), *map(str, args)], capture_output=True,
-                          text=True, timeout=600)
-
-
+@pytest.mark.quick
 @pytest.mark.parametrize('gait', ['direct', 'retrograde'])
 @pytest.mark.parametrize('compiled', [False, True], ids=['python', 'compiled'])
 def test_phase_feedback_without_feedback_is_the_held_open_loop_wave_bit_for_bit(
@@ -42,6 +36,7 @@ def test_phase_feedback_without_feedback_is_the_held_open_loop_wave_bit_for_bit(
     assert np.abs(open_loop.joint_angles).max() > 1e-3  # a body that bends, not a line
 
 
+@pytest.mark.quick
 def test_the_feedback_changes_the_run():
     """σ reaches the body: a nonzero gain gives another run (the test above is not empty)."""
     runs = [run_controller(PARAMS, load_controller(PHASE_FEEDBACK, 10, {'sigma': sigma}), 60.0,
@@ -49,6 +44,7 @@ def test_the_feedback_changes_the_run():
     assert np.abs(runs[0].q - runs[1].q).max() > 1e-6
 
 
+@pytest.mark.quick
 def test_the_head_speed_controller_holds_its_target_within_one_percent():
     target = 1.8
     run = run_controller(PARAMS, load_controller(HEAD_SPEED, 10, {'target_speed': target}),
@@ -65,6 +61,7 @@ def test_the_head_speed_controller_holds_its_target_within_one_percent():
     assert run.forces[-1].mean() < 1.1 - 0.05
 
 
+@pytest.mark.quick
 @pytest.mark.parametrize('spec, values', [(HEAD_SPEED, {'target_speed': 2.0}),
                                           (PHASE_FEEDBACK, {'sigma': 1.5})],
                          ids=['head_speed', 'phase_feedback'])
@@ -76,6 +73,7 @@ def test_the_compiled_form_is_the_python_method(spec, values):
     np.testing.assert_array_equal(runs[0].forces, runs[1].forces)
 
 
+@pytest.mark.quick
 @pytest.mark.parametrize('mode, what', [
     (0, 'raised at t = 1: RuntimeError: sensor lost'),
     (1, 'at t = 1 returned a bad command: expected 10 forces, got 9'),
@@ -94,6 +92,7 @@ def test_a_bad_command_ends_the_offline_run_in_one_line_keeping_the_samples(
     assert np.all(np.isfinite(written['q'])) and len(written['time']) == 21
 
 
+@pytest.mark.quick
 @pytest.mark.parametrize('arguments, message', [
     (['--controller', 'no_such_module:X'], "cannot import no_such_module"),
     (['--controller', FAILING.replace(':Failing', ':Nothing')], 'has no Controller subclass'),
@@ -119,6 +118,7 @@ def lock_step_controller_run(tmp_path, spec, values, duration, perturbation):
     return bag, log
 
 
+@pytest.mark.nodes
 @pytest.mark.parametrize('spec, values', [(HEAD_SPEED, {'target_speed': 1.9}),
                                           (PHASE_FEEDBACK, {'sigma': 2.0})],
                          ids=['head_speed', 'phase_feedback'])
@@ -133,6 +133,7 @@ def test_a_lock_step_ros_run_is_the_offline_run(tmp_path, spec, values):
     np.testing.assert_allclose(recorded.forces, offline.forces, rtol=0, atol=1e-9)
 
 
+@pytest.mark.nodes
 def test_a_bad_return_keeps_the_last_good_command_and_the_run_goes_on(tmp_path):
     bag, log = lock_step_controller_run(tmp_path, FAILING, {'mode': 2.0}, 3.0, 0.0)
     recorded = read_run(bag)
@@ -141,6 +142,7 @@ def test_a_bad_return_keeps_the_last_good_command_and_the_run_goes_on(tmp_path):
     assert 'returned a bad command: force 1 of 10 is nan; keeping the last good command' in log
 
 
+@pytest.mark.quick
 def test_the_closed_loops_floquet_exponent_is_the_growth_of_its_runs():
     """Checked against two things outside the monodromy: the growth a run shows, and the
     open loop's exponent (continuous forcing, core.floquet)."""
@@ -165,6 +167,7 @@ def test_the_closed_loops_floquet_exponent_is_the_growth_of_its_runs():
     assert exponents[0.0] == pytest.approx(continuous.leading_exponent, rel=1e-3)
 
 
+@pytest.mark.quick
 def test_a_sweep_over_a_controller_parameter_resumes(tmp_path):
     arguments = ['sweep', '--controller', PHASE_FEEDBACK, '--axis', 'sigma=0,2', '--set',
                  'k=1.1', '--t-end', '60', '--out', tmp_path]

@@ -1,7 +1,13 @@
 """The documentation site builds without a warning, its examples pass as doctests, and its
-node page holds every row of every node's parameter and topic tables."""
+node page holds every row of every node's parameter and topic tables.
+
+The site is built once per run: here, from a copy of docs/, or, where ``MULTILEG_DOCS_BUILD``
+names the output of a build of this checkout's docs/ (``.ci/run`` makes one, with warnings as
+errors, before the suites), read from there: ``html/`` and ``doctest/`` beside each other.
+"""
 
 from html.parser import HTMLParser
+import os
 from pathlib import Path
 import re
 import shutil
@@ -14,7 +20,10 @@ import yaml
 from multileg_ros.ros import bag_recorder, controller_node, gait_node, sim_node
 from multileg_ros.ros.interfaces import type_name
 
+pytestmark = pytest.mark.slow
+
 REPO = Path(__file__).resolve().parent.parent
+BUILT = os.environ.get('MULTILEG_DOCS_BUILD')
 
 NODES = {'sim_node': sim_node, 'gait_node': gait_node, 'controller_node': controller_node,
          'bag_recorder': bag_recorder}
@@ -51,10 +60,20 @@ def sphinx(builder, source, out):
                            str(source), str(out)], capture_output=True, text=True, timeout=900)
 
 
+def built_site():
+    """``(docs source, html, doctest output)`` of the build ``MULTILEG_DOCS_BUILD`` names."""
+    build = Path(BUILT)
+    for page in (build / 'html' / 'index.html', build / 'doctest' / 'output.txt'):
+        assert page.is_file(), f'MULTILEG_DOCS_BUILD={BUILT}: no {page.relative_to(build)}'
+    return REPO / 'docs', build / 'html', build / 'doctest'
+
+
 @pytest.fixture(scope='module')
 def site(tmp_path_factory):
     """The site built from a copy of docs/ beside package.xml (the pictures are made in the
-    copy; the package is the installed one)."""
+    copy; the package is the installed one), or the one ``MULTILEG_DOCS_BUILD`` names."""
+    if BUILT:
+        return built_site()[:2]
     tmp = tmp_path_factory.mktemp('docs')
     source = tmp / 'docs'
     shutil.copy(REPO / 'package.xml', tmp)
@@ -130,8 +149,12 @@ def test_the_pictures_are_made_by_the_commands_the_pages_show(site):
 
 
 def test_the_examples_of_the_pages_pass_as_doctests(site, tmp_path):
-    source, _ = site
-    result = sphinx('doctest', source, tmp_path / 'doctest')
-    assert result.returncode == 0, result.stdout[-3000:]
-    assert ' 0 failures in tests' in result.stdout
-    assert 'tests in default' in (tmp_path / 'doctest' / 'output.txt').read_text()
+    if BUILT:
+        output = (built_site()[2] / 'output.txt').read_text()
+    else:
+        source, _ = site
+        result = sphinx('doctest', source, tmp_path / 'doctest')
+        assert result.returncode == 0, result.stdout[-3000:]
+        output = (tmp_path / 'doctest' / 'output.txt').read_text()
+    assert re.search(r'^\s*0 failures in tests\.?$', output, re.M), output[-3000:]
+    assert 'tests in default' in output

@@ -8,6 +8,8 @@ from multileg_ros.core.gaits import make_gait
 from multileg_ros.core.model import ChainParameters
 from multileg_ros.core.simulation import simulate
 
+pytestmark = pytest.mark.quick
+
 
 def test_constant_gait_reduces_to_linearised_eigenvalues():
     params = ChainParameters()

@@ -8,7 +8,9 @@ import sys
 
 import pytest
 
-from ros_helpers import fresh_domain_id
+from helpers import fresh_domain_id
+
+pytestmark = pytest.mark.slow
 
 REPO = Path(__file__).resolve().parent.parent
 BIN = Path(sys.executable).parent

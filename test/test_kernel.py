@@ -14,6 +14,8 @@ from multileg_ros.core.model import ChainParameters
 from multileg_ros.core.simulation import initial_state, simulate, simulate_batch, simulate_many
 from multileg_ros.core.simulator import ChainSimulator
 
+pytestmark = pytest.mark.quick
+
 UNUSUAL_BODY = dict(mass=1.3, yaw_inertia=0.2, link_length=0.8, spring_stiffness=1.7,
                     damper_coefficient=0.4, drag_along=0.6, drag_across=7.0)
 

@@ -13,6 +13,8 @@ from xml.etree import ElementTree
 import pytest
 import yaml
 
+pytestmark = pytest.mark.quick
+
 REPO = Path(__file__).resolve().parent.parent
 LAUNCH = REPO / 'launch' / 'walk.launch.xml'
 SHARE = '$(find-pkg-share multileg_ros)/'

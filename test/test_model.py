@@ -11,6 +11,8 @@ from multileg_ros.core.gaits import WaveGait, make_gait
 from multileg_ros.core.model import ChainParameters
 from multileg_ros.core.simulation import initial_state, simulate, split_state
 
+pytestmark = pytest.mark.quick
+
 
 def random_state(rng, params, angle_scale=1.0):
     n = params.n_coordinates

@@ -37,6 +37,7 @@ def command(sim, forces):
     sim._apply_pending_command()
 
 
+@pytest.mark.nodes
 def test_a_flood_of_commands_wakes_no_callback_and_the_tick_takes_the_newest(sim, context):
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
@@ -67,6 +68,7 @@ def test_a_flood_of_commands_wakes_no_callback_and_the_tick_takes_the_newest(sim
     sender.destroy_node()
 
 
+@pytest.mark.nodes
 @pytest.mark.parametrize('name, value, reason', [
     ('command_timeout', 0.0, 'command_timeout must be greater than 0'),
     ('perturbation', 2.0, 'out of range'),
@@ -82,6 +84,7 @@ def test_sim_node_refuses_bad_values_with_a_reason(sim, name, value, reason):
     assert sim.get_parameter(name).value == before or math.isnan(value)
 
 
+@pytest.mark.nodes
 def test_sim_node_accepts_a_good_value_and_uses_it(sim):
     assert sim.set_parameters([Parameter('command_timeout', value=0.1)])[0].successful
     assert sim.get_parameter('command_timeout').value == 0.1
@@ -92,6 +95,7 @@ def test_sim_node_accepts_a_good_value_and_uses_it(sim):
     assert not sim.sim.forces.any() and sim.schedule.command_timed_out
 
 
+@pytest.mark.nodes
 def test_command_is_held_then_times_out(sim):
     command(sim, [1.1] * 10)
     np.testing.assert_array_equal(sim.sim.forces, 1.1)
@@ -101,6 +105,7 @@ def test_command_is_held_then_times_out(sim):
     assert not sim.sim.forces.any() and sim.schedule.command_timed_out
 
 
+@pytest.mark.nodes
 def test_malformed_command_keeps_last_good_one(sim):
     command(sim, [0.7] * 10)
     for bad in ([1.0] * 9, [1.0] * 9 + [math.inf], [math.nan] * 10):
@@ -109,6 +114,7 @@ def test_malformed_command_keeps_last_good_one(sim):
     np.testing.assert_array_equal(sim.sim.forces, 0.7)
 
 
+@pytest.mark.nodes
 def test_a_command_beyond_max_force_is_refused(sim):
     command(sim, [1.1] * 10)
     command(sim, [1e308] * 10)
@@ -117,6 +123,7 @@ def test_a_command_beyond_max_force_is_refused(sim):
     assert not sim.sim.failed and sim.sim.step_index == 200
 
 
+@pytest.mark.nodes
 def test_non_finite_state_stops_integration_until_reset(sim):
     # A force no command may hold (max_force refuses it), set past the node's checks.
     sim.sim.forces = np.full(10, 1e308)
@@ -134,6 +141,7 @@ def test_non_finite_state_stops_integration_until_reset(sim):
     assert sim.sim.step_index == 5
 
 
+@pytest.mark.nodes
 def test_gait_node_switch_keeps_phase(context):
     node = GaitNode(context=context, parameter_overrides=[Parameter('gait', value='direct')])
     try:
@@ -152,6 +160,7 @@ def test_gait_node_switch_keeps_phase(context):
         node.destroy_node()
 
 
+@pytest.mark.quick
 def test_conversions_round_trip():
     forces = [0.5 * i for i in range(10)]
     msg = conversions.forces_msg(forces)
@@ -169,6 +178,7 @@ def test_conversions_round_trip():
     assert len(markers.markers[0].points) == 11
 
 
+@pytest.mark.nodes
 def test_lock_step_ignores_a_second_answer_to_an_earlier_tick(context):
     """A tick asked for again is answered twice; the late second answer must not drive the
     next step.  A command that names no tick (a user's own controller) is taken as before."""
@@ -197,6 +207,7 @@ def test_lock_step_ignores_a_second_answer_to_an_earlier_tick(context):
         node.destroy_node()
 
 
+@pytest.mark.quick
 def test_a_lock_step_answer_names_its_tick():
     msg = conversions.forces_msg(np.ones(10), answers_ns=1_230_000_000)
     assert conversions.answered_time_ns(msg) == 1_230_000_000
@@ -205,6 +216,7 @@ def test_a_lock_step_answer_names_its_tick():
     assert msg.layout.dim[0].label == 'links'
 
 
+@pytest.mark.nodes
 @pytest.mark.parametrize('node_class, overrides', [
     (SimNode, [Parameter('lock_step', value=True)]),
     (GaitNode, [Parameter('lock_step', value=True)]),
@@ -233,6 +245,7 @@ def test_a_node_has_exactly_the_topics_and_services_of_its_tables(context, node_
         node.destroy_node()
 
 
+@pytest.mark.quick
 def test_a_controller_sees_offline_what_the_node_reads_from_the_messages():
     """The offline observation of a state and the one controller_node builds from sim_node's
     messages are the same numbers, bit for bit: the two runs are one run."""
@@ -258,6 +271,7 @@ def test_a_controller_sees_offline_what_the_node_reads_from_the_messages():
     assert np.abs(offline.q - sim.q).max() < 1e-12  # what the topics carry is the state
 
 
+@pytest.mark.quick
 def test_a_serialized_message_written_in_place_holds_each_publish_its_own_values():
     """sim_node writes its joint readout into the message's fields and refills the pose and
     twist for each publish: every publish is the message of that instant's values, with
@@ -293,6 +307,7 @@ def test_a_serialized_message_written_in_place_holds_each_publish_its_own_values
     assert len(published) == 9
 
 
+@pytest.mark.quick
 @pytest.mark.parametrize('n_links', [10, 1000])
 def test_serialized_states_are_the_messages_they_stand_for(n_links):
     """sim_node publishes its states as bytes serialized once and refilled: they hold the

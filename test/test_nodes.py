@@ -1,6 +1,8 @@
 """sim_node and gait_node as real processes talking over DDS on loopback."""
 
 import math
+import re
+import time
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +17,9 @@ from multileg_ros.ros import conversions
 from multileg_ros.core.gaits import make_gait
 from multileg_ros.core.model import ChainParameters
 from multileg_ros.core.simulation import simulate
-from ros_helpers import Output, start_console_script, stop
+from helpers import Output, start_console_script, stop
+
+pytestmark = pytest.mark.nodes
 
 STATE_TOPICS = ['joint_states', 'head_pose', 'head_twist']
 FLOODER = Path(__file__).resolve().parent.parent / 'benchmarks' / 'flooder.py'
@@ -154,59 +158,74 @@ def test_gait_switch_by_parameter_and_refusal(participant, domain_id):
 
 def test_bad_commands_are_rejected_and_node_keeps_running(participant, domain_id):
     """Malformed commands and one beyond max_force are refused with the reason; the node
-    keeps the last good command and its state stays finite."""
+    keeps the last good command and its state stays finite.  Each command goes on being sent
+    until the node shows it took it (applied_forces) or refused it (its warning, throttled to
+    one a second)."""
     sim = start_console_script('sim_node', {'publish_rate': 20.0, 'command_timeout': 100.0},
                                domain_id)
+    output = Output(sim)
     try:
         joints = collect(participant, JointState, 'joint_states')
         applied = collect(participant, JointState, 'applied_forces')
         publisher = participant.node.create_publisher(Float64MultiArray, 'link_forces', 10)
         participant.spin_until(lambda: len(joints) >= 3, 20.0, 'joint_states')
-        participant.spin_until(lambda: publisher.get_subscription_count() > 0, 10.0,
-                               'sim_node subscribing')
-        publisher.publish(conversions.forces_msg([1.1] * 10))
-        participant.spin_until(lambda: any(m.effort and m.effort[0] == 1.1 for m in applied),
-                               10.0, 'the good command applied')
-        for data in ([1.0, 2.0, 3.0], [1.0, math.nan] + [1.0] * 8, [1.1, 1.1, 1e308] + [1.1] * 7):
-            publisher.publish(Float64MultiArray(data=data))
-            participant.spin_for(1.2)  # the warning is throttled to one a second
+        participant.publish_until(
+            publisher, conversions.forces_msg([1.1] * 10),
+            lambda: any(m.effort and m.effort[0] == 1.1 for m in applied), 20.0,
+            'the good command applied')
+        for data, reason in (([1.0, 2.0, 3.0], 'expected 10 forces, got 3'),
+                             ([1.0, math.nan] + [1.0] * 8, 'force 2 of 10 is nan'),
+                             ([1.1, 1.1, 1e308] + [1.1] * 7,
+                              'force on link 3 is 1e+308, beyond max_force 2000')):
+            line = f'rejected link_forces command ({reason})'
+            participant.publish_until(publisher, Float64MultiArray(data=data),
+                                      lambda: output.has(line), 20.0, line)
         seen = len(joints)
         participant.spin_until(lambda: len(joints) >= seen + 10, 10.0,
                                'joint_states after the bad commands')
     finally:
-        status, log = stop(sim)
+        status, log = stop(sim, output=output)
     assert status == 0, log
-    assert 'rejected link_forces command (expected 10 forces, got 3)' in log
-    assert 'rejected link_forces command (force 2 of 10 is nan)' in log
-    assert 'rejected link_forces command (force on link 3 is 1e+308, beyond max_force 2000)' \
-        in log
     assert all(max(m.effort, default=0.0) <= 1.1 for m in applied)
     assert all(math.isfinite(p) for m in joints for p in m.position)
 
 
 def test_pause_reset_and_sigint(participant, domain_id):
+    """Paused, no state beyond the pause's instant is published; a reset publishes the initial
+    state at once; unpaused, the states go on.  States are told apart by their stamps: at
+    real-time factor 1 a stamp is the wall time of the run's start plus the simulated time."""
     sim = start_console_script('sim_node', {'publish_rate': 20.0, 'perturbation': 0.0,
                                             'command_timeout': 100.0}, domain_id)
     try:
         poses = collect(participant, PoseStamped, 'head_pose')
         publisher = participant.node.create_publisher(Float64MultiArray, 'link_forces', 10)
-        participant.spin_until(lambda: publisher.get_subscription_count() > 0, 20.0,
-                               'sim_node subscribing')
-        publisher.publish(conversions.forces_msg([1.1] * 10))
-        participant.spin_until(lambda: poses and poses[-1].pose.position.x > 0.2, 20.0,
-                               'the body walking')
-        assert participant.call(SetBool, '/sim_node/pause', SetBool.Request(data=True)).success
+        participant.publish_until(publisher, conversions.forces_msg([1.1] * 10),
+                                  lambda: poses and poses[-1].pose.position.x > 0.2, 20.0,
+                                  'the body walking')
+        answer = participant.call(SetBool, '/sim_node/pause', SetBool.Request(data=True))
+        assert answer.success
+        paused_at = float(re.search(r'paused at t = (\S+) s', answer.message).group(1))
+        # The first state (t = 0) is in the history a late subscriber gets.
+        origin = conversions.time_ns_of(poses[0].header.stamp)
+        assert (poses[0].pose.position.x, poses[0].pose.position.y) == (0.0, 0.0)
+
+        def simulated(pose):
+            return (conversions.time_ns_of(pose.header.stamp) - origin) * 1e-9
+
+        last_due = math.floor(paused_at / 0.05 + 1e-6) * 0.05
+        participant.spin_until(lambda: simulated(poses[-1]) >= last_due - 1e-6, 10.0,
+                               f'the last state before the pause (t = {last_due:g})')
+        # Nothing comes while paused (a window a running node would fill with 10 states).
         participant.spin_for(0.5)
+        assert max(simulated(p) for p in poses) <= paused_at + 1e-6
         paused_count = len(poses)
-        participant.spin_for(0.5)
-        assert len(poses) == paused_count
         answer = participant.call(Trigger, '/sim_node/reset', Trigger.Request())
         assert answer.success
         participant.spin_until(lambda: len(poses) > paused_count, 5.0, 'the reset state')
         reset_pose = poses[paused_count]
         assert (reset_pose.pose.position.x, reset_pose.pose.position.y) == (0.0, 0.0)
         assert conversions.yaw_of(reset_pose.pose.orientation) == pytest.approx(0.01, abs=1e-12)
-        assert conversions.time_ns_of(reset_pose.header.stamp) > 0
+        assert conversions.time_ns_of(reset_pose.header.stamp) > origin
         assert participant.call(SetBool, '/sim_node/pause', SetBool.Request(data=False)).success
         participant.spin_until(lambda: len(poses) > paused_count + 5, 5.0, 'running again')
     finally:
@@ -219,10 +238,11 @@ def test_pause_reset_and_sigint(participant, domain_id):
 def test_command_flood_keeps_the_step_and_publish_rate(participant, domain_id, kind, flooders):
     """Other processes flood link_forces as fast as they can; at a listener that does
     nothing else, the real-time sim's 100 Hz states keep arriving (counted by arrival, not by
-    stamp: a node that stalled and caught up in a burst fails) and ~/pause answers."""
+    stamp: a node that stalled and caught up in a burst fails) and ~/pause answers.  Its
+    subject is timing: its margins (95 % of the states due, no gap of 0.5 s, an answer within
+    2 s) are what it tests."""
     import subprocess
     import sys
-    import time
     from multileg_ros.cli.processes import ros_environment
     sim = start_console_script('sim_node', {}, domain_id)
     flood_s = 5.0
@@ -272,27 +292,28 @@ def test_command_flood_keeps_the_step_and_publish_rate(participant, domain_id, k
 
 def test_lock_step_asks_again_after_a_command_beyond_max_force(participant, domain_id):
     """The participant plays the gait: it answers the first /clock tick with a refused
-    command; sim_node asks for the same instant again and then takes the good answer."""
+    command, again until sim_node says it refused one (sim_node may hear this writer only
+    after it matched sim_node's reader); sim_node takes no step for it, asks for the same
+    instant again and then takes the good answers to the end."""
     from rclpy.qos import DurabilityPolicy
     from rosgraph_msgs.msg import Clock
     sim = start_console_script('sim_node', {'lock_step': True, 'duration': 0.05}, domain_id)
+    output = Output(sim)
     ticks = []
+    refusal = 'force on link 1 is 3000, beyond max_force 2000'
     try:
         participant.node.create_subscription(
             Clock, '/clock', ticks.append,
             QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL))
         publisher = participant.node.create_publisher(Float64MultiArray, 'link_forces', 10)
-        participant.spin_until(lambda: ticks and publisher.get_subscription_count() > 0, 20.0,
-                               'the first /clock tick')
-        # The refused answer goes to the first tick and, should it have crossed sim_node's
-        # reader matching, to the tick asked again as well.
-        publisher.publish(conversions.forces_msg([3000.0] * 10))
-        participant.spin_until(lambda: len(ticks) >= 2, 10.0, 'the tick asked again')
-        assert conversions.time_ns_of(ticks[1].clock) == conversions.time_ns_of(ticks[0].clock)
-        publisher.publish(conversions.forces_msg([3000.0] * 10))
-        participant.spin_until(lambda: len(ticks) >= 3, 10.0, 'the tick asked a third time')
-        assert conversions.time_ns_of(ticks[2].clock) == conversions.time_ns_of(ticks[0].clock)
+        participant.spin_until(lambda: ticks, 20.0, 'the first /clock tick')
+        first = conversions.time_ns_of(ticks[0].clock)
+        participant.publish_until(publisher, conversions.forces_msg([3000.0] * 10),
+                                  lambda: output.has(refusal), 20.0, 'sim_node refusing')
+        refused_by = len(ticks)
+        participant.spin_until(lambda: len(ticks) > refused_by, 10.0, 'the tick asked again')
+        assert [conversions.time_ns_of(tick.clock) for tick in ticks] == [first] * len(ticks)
         answered = 0
         while sim.poll() is None and answered < 100:
             count = len(ticks)
@@ -301,43 +322,52 @@ def test_lock_step_asks_again_after_a_command_beyond_max_force(participant, doma
             participant.spin_until(lambda: len(ticks) > count or sim.poll() is not None, 10.0,
                                    'the next tick')
     finally:
-        status, log = stop(sim)
+        status, log = stop(sim, output=output)
     assert status == 0, log
-    assert 'force on link 1 is 3000, beyond max_force 2000' in log
     assert 'reached duration 0.05 s' in log
+    assert conversions.time_ns_of(ticks[-1].clock) > first
 
 
 def test_a_state_that_turns_non_finite_is_reported_once_and_reset_recovers(participant,
                                                                            domain_id):
     """A step far too long for a stiff body (RK4 unstable: h c_y = 10^4) makes the state
     overflow within a few steps of a valid command: the node names the first bad coordinate
-    once, keeps its last finite state and answers ~/reset.  Unforced and unperturbed, the
-    straight body at rest is an exact equilibrium, so after the reset it stays finite."""
+    once, keeps its last finite state (no state beyond it is published) and answers ~/reset.
+    Unforced and unperturbed, the straight body at rest is an exact equilibrium, so after the
+    reset it stays finite.  At real-time factor 1 a stamp is the wall time of the run's
+    start plus the simulated time."""
     sim = start_console_script('sim_node', {'integration_step': 0.1, 'publish_rate': 10.0,
                                             'drag_across': 1e5, 'perturbation': 0.0,
                                             'command_timeout': 100.0},
                                domain_id)
+    output = Output(sim)
+    failure = 'state became non-finite'
     try:
         joints = collect(participant, JointState, 'joint_states')
         publisher = participant.node.create_publisher(Float64MultiArray, 'link_forces', 10)
-        participant.spin_until(lambda: publisher.get_subscription_count() > 0, 20.0,
-                               'sim_node subscribing')
-        publisher.publish(conversions.forces_msg([1.1] * 10))
-        participant.spin_for(5.0)
-        stopped_at = len(joints)
-        participant.spin_for(0.5)
-        assert len(joints) == stopped_at
+        participant.publish_until(publisher, conversions.forces_msg([1.1] * 10),
+                                  lambda: output.has(failure), 30.0, 'the state failing')
+        failed_at = float(re.search(r'non-finite at t = (\S+) s', output.text_so_far())
+                          .group(1))
+        participant.spin_for(0.5)  # a window a node that kept going would fill with 5 states
         publisher.publish(conversions.forces_msg([0.0] * 10))
+        reset_asked_ns = time.time_ns()
         answer = participant.call(Trigger, '/sim_node/reset', Trigger.Request())
         assert answer.success
-        participant.spin_until(lambda: len(joints) >= stopped_at + 10, 10.0,
-                               'joint_states after ~/reset')
+        participant.spin_until(lambda: joints and conversions.time_ns_of(joints[-1].header.stamp)
+                               >= reset_asked_ns + 10 ** 9, 10.0,
+                               'joint_states a second after ~/reset')
     finally:
-        status, log = stop(sim)
+        status, log = stop(sim, output=output)
     assert status == 0, log
-    failures = [line for line in log.splitlines() if 'state became non-finite' in line]
+    failures = [line for line in log.splitlines() if failure in line]
     assert len(failures) == 1, log
     assert '(first ' in failures[0] and 'call ~/reset' in failures[0]
+    # The first state (t = 0) is in the history a late subscriber gets.
+    stamps = np.array([conversions.time_ns_of(m.header.stamp) for m in joints])
+    before_reset = stamps[stamps < reset_asked_ns]
+    assert np.all((before_reset - stamps[0]) * 1e-9 <= failed_at + 1e-6)
+    assert len(stamps) - len(before_reset) >= 10
     assert all(math.isfinite(p) for m in joints for p in m.position)
 
 

@@ -8,6 +8,8 @@ from xml.etree import ElementTree
 import pytest
 import yaml
 
+pytestmark = pytest.mark.quick
+
 REPO = Path(__file__).resolve().parent.parent
 FIXTURE = yaml.safe_load((Path(__file__).parent / 'fixtures' / 'rosdistro'
                           / 'package_dependencies.yaml').read_text())

@@ -10,6 +10,8 @@ from multileg_ros.core.gaits import GAIT_NAMES, WaveGait, make_gait
 from multileg_ros.core.model import ChainParameters
 from multileg_ros.core.simulation import initial_state, simulate
 
+pytestmark = pytest.mark.quick
+
 
 @pytest.mark.parametrize('name, value', [
     ('n_links', 1), ('n_links', 2.5), ('n_links', 'ten'), ('mass', 0.0), ('mass', -1.0),

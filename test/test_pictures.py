@@ -2,7 +2,6 @@
 bag's own messages (lengths, joint angles, head pose), not against the model's geometry."""
 
 import math
-import subprocess
 
 import numpy as np
 import pytest
@@ -13,15 +12,9 @@ from multileg_ros.core.gaits import make_gait
 from multileg_ros.core.model import ChainParameters
 from multileg_ros.core.simulation import simulate
 from multileg_ros.ros.bags import read_run
-from ros_helpers import BIN
-from test_bags import read_bag, run_lock_step_recording
+from helpers import gait_recording, multileg, read_bag
 
 LINK_LENGTH = 1.0  # sim_node's default (config/sim_node.yaml)
-
-
-def multileg(*args):
-    return subprocess.run([str(BIN / 'multileg'), *map(str, args)], capture_output=True,
-                          text=True, timeout=600)
 
 
 def world_points(frame, pixels):
@@ -40,9 +33,9 @@ def wrapped(angle):
 @pytest.fixture(scope='module')
 def recorded(tmp_path_factory):
     """A lock-step bag of a direct wave, its body bent from the start (perturbation 0.2)."""
-    from ros_helpers import fresh_domain_id
+    from helpers import fresh_domain_id
     tmp_path = tmp_path_factory.mktemp('bag')
-    bag, _ = run_lock_step_recording(tmp_path, fresh_domain_id(), 'direct', 12.0, 0.2)
+    bag, _ = gait_recording(tmp_path, fresh_domain_id(), 'direct', 12.0, 0.2)
     messages = read_bag(bag)
     joints = {msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec: msg
               for _, msg in messages['/joint_states']}
@@ -51,6 +44,7 @@ def recorded(tmp_path_factory):
     return bag, joints, poses
 
 
+@pytest.mark.nodes
 def test_each_drawn_frame_is_the_recorded_body(recorded, tmp_path):
     bag, joints, poses = recorded
     out = tmp_path / 'walk.gif'
@@ -89,6 +83,7 @@ def test_each_drawn_frame_is_the_recorded_body(recorded, tmp_path):
                               np.asarray(frame.image.convert('RGB')))
 
 
+@pytest.mark.quick
 def test_the_fixed_frame_holds_the_whole_window():
     run = simulate(ChainParameters(), make_gait('direct'), 30.0, method='rk4',
                    output_interval=0.1)
@@ -101,6 +96,7 @@ def test_the_fixed_frame_holds_the_whole_window():
         assert segments[..., 1].max() <= 240
 
 
+@pytest.mark.nodes
 def test_a_time_outside_the_run_is_refused_in_one_line(recorded, tmp_path):
     bag, _, _ = recorded
     result = multileg('snapshots', bag, '--times', '1,50', '--out', tmp_path / 'shape.png')
@@ -116,6 +112,7 @@ def test_a_time_outside_the_run_is_refused_in_one_line(recorded, tmp_path):
     assert 'done in' not in result.stderr
 
 
+@pytest.mark.nodes
 def test_snapshots_draw_the_chosen_times(recorded, tmp_path):
     bag, _, _ = recorded
     for layout in ('side', 'overlay'):
@@ -127,6 +124,7 @@ def test_snapshots_draw_the_chosen_times(recorded, tmp_path):
             assert image.format == 'PNG' and image.width > 400
 
 
+@pytest.mark.quick
 def test_an_mp4_is_written_where_ffmpeg_is_found(tmp_path):
     assert animation.find_ffmpeg() is not None  # the test extra brings imageio-ffmpeg
     out = tmp_path / 'walk.mp4'
@@ -136,6 +134,7 @@ def test_an_mp4_is_written_where_ffmpeg_is_found(tmp_path):
     assert out.read_bytes()[4:8] == b'ftyp'
 
 
+@pytest.mark.quick
 def test_without_ffmpeg_the_command_says_what_to_install(monkeypatch, tmp_path, capsys):
     from multileg_ros.cli.main import main
     monkeypatch.setattr(animation, 'find_ffmpeg', lambda: None)
@@ -145,6 +144,7 @@ def test_without_ffmpeg_the_command_says_what_to_install(monkeypatch, tmp_path, 
     assert not (tmp_path / 'walk.mp4').exists()
 
 
+@pytest.mark.quick
 def test_the_demo_snapshots_show_the_onset_or_an_early_time():
     from multileg_ros.cli.pictures import snapshot_times
     run = simulate(ChainParameters(), make_gait('constant'), 50.0, method='rk4',

@@ -3,6 +3,10 @@
 from pathlib import Path
 import re
 
+import pytest
+
+pytestmark = pytest.mark.quick
+
 REPO = Path(__file__).resolve().parent.parent
 
 
@@ -27,17 +31,14 @@ def test_ci_runs_the_readme_set_up_and_test_command():
 
 
 def test_the_readmes_controller_runs_offline_and_is_the_docs(tmp_path):
-    import subprocess
-    from ros_helpers import BIN
+    from helpers import multileg
     text = (REPO / 'README.md').read_text()
     code = text.split('```python\n', 1)[1].split('```', 1)[0]
     assert code in (REPO / 'docs' / 'controllers.md').read_text()
     assert 18 <= len(code.splitlines()) <= 24  # a whole controller in about 20 lines
     (tmp_path / 'my_controllers.py').write_text(code)
-    result = subprocess.run([str(BIN / 'multileg'), 'simulate', '--controller',
-                             f'{tmp_path / "my_controllers.py"}:SteadySpeed', '--set',
-                             'target_speed=1.6', '--t-end', '120', '--out', tmp_path / 'run'],
-                            capture_output=True, text=True, timeout=300)
+    result = multileg('simulate', '--controller', f'{tmp_path / "my_controllers.py"}:SteadySpeed',
+                      '--set', 'target_speed=1.6', '--t-end', '120', '--out', tmp_path / 'run')
     assert result.returncode == 0, result.stderr
     import json
     metrics = json.loads((tmp_path / 'run' / 'metrics.json').read_text())['SteadySpeed']

@@ -26,8 +26,10 @@ import time
 import pytest
 
 from multileg_ros.ros.distributions import running_distribution
-from ros_helpers import (abort_showing_stacks, kill_showing_stacks, Output,
+from helpers import (abort_showing_stacks, kill_showing_stacks, Output,
                          start_console_script, start_process)
+
+pytestmark = pytest.mark.nodes
 
 HERE = Path(__file__).resolve().parent
 UDP_PROFILE = HERE.parent / 'config' / 'fastdds_localhost_udp.xml'

@@ -18,12 +18,16 @@ import time
 import pytest
 
 from multileg_ros.ros.node_main import TEARDOWN_CUT_SHORT
-from ros_helpers import kill_showing_stacks, Output, start_console_script
+from helpers import (bag_counts, kill_showing_stacks, Output, recorder_counts,
+                     start_console_script, start_recorder)
+
+pytestmark = pytest.mark.nodes
 
 ROUNDS = 6
 ABOVE_INFO = re.compile(r'\[(WARN|ERROR|FATAL)\]|Traceback|terminate called|Aborted|'
                         r'KeyboardInterrupt|error_already_set')
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
+STATE_TOPICS = ('/joint_states', '/head_pose', '/head_twist')
 
 
 def above_info(text):
@@ -100,17 +104,22 @@ def test_walk_in_lock_step(participant, domain_id, tmp_path, signal_number, dela
 
 @pytest.mark.parametrize('signal_number, delay', rounds())
 def test_recorder_keeps_a_whole_bag(domain_id, tmp_path, signal_number, delay):
+    """Interrupted once it has recorded a first state, the recorder's bag holds every message
+    its closing line counts, each state whole; how many there are depends on the machine."""
     from multileg_ros.ros.bags import read_run
     sim = start_console_script('sim_node', FAST_SIM, domain_id)
-    recorder = start_console_script('bag_recorder', {'output': str(tmp_path / 'bag')},
-                                    domain_id)
+    recorder = start_recorder(tmp_path / 'bag', domain_id)
     outputs = [Output(recorder), Output(sim)]
-    outputs[0].wait_for('first message recorded on /joint_states')
+    for topic in STATE_TOPICS:
+        outputs[0].wait_for(f'first message recorded on {topic}')
     time.sleep(delay)
     interrupt_and_check([recorder], signal_number, outputs[:1])
     interrupt_and_check([sim], signal.SIGINT, outputs[1:])
+    written = recorder_counts(outputs[0].text())
+    assert bag_counts(tmp_path / 'bag') == written
+    assert all(written[topic] >= 1 for topic in STATE_TOPICS)
     run = read_run(tmp_path / 'bag')
-    assert len(run.time) > 10
+    assert len(run.time) >= 1 and run.q.shape[1] == 12
 
 
 @pytest.mark.parametrize('signal_number, delay', rounds()[:4])

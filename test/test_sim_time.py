@@ -15,6 +15,8 @@ from multileg_ros.cli.ros import sim_and_gait
 from multileg_ros.core.gaits import PAPER_OFFSET, PAPER_PERIOD
 from multileg_ros.ros.bags import read_run
 
+pytestmark = pytest.mark.slow
+
 
 def upward_crossings(time, values, level):
     """Times at which ``values`` crosses ``level`` upwards, linearly interpolated."""

@@ -1,7 +1,7 @@
 """Critical values, stability maps and continuation against independent routes."""
 
+import functools
 import json
-import subprocess
 
 import numpy as np
 import pytest
@@ -12,8 +12,19 @@ import warnings
 from multileg_ros.core import continuation, critical, floquet, sweep
 from multileg_ros.core.critical import critical_value, leading_floquet
 from multileg_ros.core.simulation import simulate
-from multileg_ros.core.study_parameters import parse_axis, study_point
-from ros_helpers import BIN
+from multileg_ros.core.study_parameters import canonical, parse_axis, study_point
+from helpers import multileg
+
+
+def paper_critical_value(gait_name, name, **fixed):
+    """``critical_value(gait_name, name, fixed=fixed)``, computed once for every test here that
+    reads it (none changes the result)."""
+    return _critical_value(gait_name, canonical(name), tuple(sorted(fixed.items())))
+
+
+@functools.lru_cache(maxsize=None)
+def _critical_value(gait_name, name, fixed):
+    return critical_value(gait_name, name, fixed=dict(fixed))
 
 
 def steady_walk_exponent(values):
@@ -25,11 +36,12 @@ def steady_walk_exponent(values):
     return float(np.max(eigenvalues.real))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('name, fixed', [('spring_stiffness', {}),
                                          ('drag_across', {}),
                                          ('spring_stiffness', {'offset': 2.5})])
 def test_constant_force_critical_value_equals_the_linearised_steady_walk(name, fixed):
-    result = critical_value('constant', name, fixed=fixed)
+    result = paper_critical_value('constant', name, **fixed)
     low, high = result.bracket
     independent = brentq(lambda v: steady_walk_exponent({**fixed, name: v}), low, high,
                          xtol=1e-14, rtol=1e-12)
@@ -37,9 +49,10 @@ def test_constant_force_critical_value_equals_the_linearised_steady_walk(name, f
     assert result.type.startswith('Hopf')
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('gait_name', ['constant', 'direct', 'retrograde'])
 def test_at_the_critical_value_the_multiplier_is_on_the_unit_circle(gait_name):
-    result = critical_value(gait_name, 'k')
+    result = paper_critical_value(gait_name, 'k')
     assert abs(result.multiplier_abs - 1.0) < 1e-6
     below, above = (leading_floquet([{'spring_stiffness': result.critical_value * f}],
                                     gait_name)[0][0] for f in (1 - 1e-4, 1 + 1e-4))
@@ -48,8 +61,9 @@ def test_at_the_critical_value_the_multiplier_is_on_the_unit_circle(gait_name):
     assert len(result.mode.amplitude) == 9 and max(result.mode.amplitude) == 1.0
 
 
+@pytest.mark.slow
 def test_observed_mode_of_the_constant_force_is_the_jacobians_eigenvector():
-    result = critical_value('constant', 'k')
+    result = paper_critical_value('constant', 'k')
     body, gait = study_point('constant', {'spring_stiffness': result.critical_value})
     jacobian, state = floquet.steady_walk_jacobian(body, gait.forces(0.0, 10))
     eigenvalue, vector = floquet.leading_mode(jacobian, state, body, np.real)
@@ -61,9 +75,10 @@ def test_observed_mode_of_the_constant_force_is_the_jacobians_eigenvector():
     assert result.frequency == pytest.approx(eigenvalue.imag / (2 * np.pi), rel=0.05)
 
 
+@pytest.mark.slow
 def test_the_paper_gaits_need_stiffer_bodies_in_the_order_of_their_oscillation():
     """Direct > constant > retrograde, as the paper's oscillation order says."""
-    values = {g: critical_value(g, 'k').critical_value
+    values = {g: paper_critical_value(g, 'k').critical_value
               for g in ('constant', 'direct', 'retrograde')}
     assert values['direct'] > values['constant'] > values['retrograde'] > 1.0
 
@@ -73,6 +88,7 @@ def constant_branch():
     return continuation.continuation('constant', parse_axis('k=0.8:1.3:11'))
 
 
+@pytest.mark.slow
 def test_continuation_agrees_with_plain_long_runs(constant_branch):
     for index in (0, 3, 5):
         k = constant_branch.values[index]
@@ -84,9 +100,10 @@ def test_continuation_agrees_with_plain_long_runs(constant_branch):
         assert constant_branch.amplitude_down[index] == pytest.approx(plain, rel=0.01), k
 
 
+@pytest.mark.slow
 def test_branch_starts_where_the_critical_value_says(constant_branch):
     assert constant_branch.verdict.startswith('supercritical')
-    critical = critical_value('constant', 'k').critical_value
+    critical = paper_critical_value('constant', 'k').critical_value
     assert constant_branch.critical_value == pytest.approx(critical, rel=1e-6)
     assert constant_branch.onset_from_branch == pytest.approx(critical, rel=0.01)
     assert 0.4 < constant_branch.fitted_exponent < 0.65
@@ -94,6 +111,7 @@ def test_branch_starts_where_the_critical_value_says(constant_branch):
     assert np.all(np.array(constant_branch.amplitude_up)[stable] < 1e-3)
 
 
+@pytest.mark.slow
 def test_boundary_points_are_roots_and_match_critical_values(tmp_path):
     spec = sweep.SweepSpec([parse_axis('period=4,8'), parse_axis('k=0.8:2:4')], 'direct',
                            exponent_only=True, floquet_steps=600)
@@ -108,6 +126,7 @@ def test_boundary_points_are_roots_and_match_critical_values(tmp_path):
         assert y == pytest.approx(single, rel=1e-5)
 
 
+@pytest.mark.quick
 def test_study_parameters_include_offset_and_drag_along():
     for text, name in (('offset=1,2', 'offset'), ('c_x=0.4,0.6', 'drag_along')):
         assert parse_axis(text)[0] == name
@@ -120,22 +139,19 @@ def test_study_parameters_include_offset_and_drag_along():
     assert rows[0]['leading_exponent'] == pytest.approx(expected.leading_exponent, abs=1e-9)
 
 
-def multileg(*args, timeout=300):
-    return subprocess.run([str(BIN / 'multileg'), *map(str, args)], capture_output=True,
-                          text=True, timeout=timeout)
-
-
+@pytest.mark.slow
 def test_critical_command_writes_its_json(tmp_path):
     result = multileg('critical', '--gait', 'retrograde', '--param', 'k', '--json',
                       tmp_path / 'critical.json')
     assert result.returncode == 0, result.stderr
     data = json.loads((tmp_path / 'critical.json').read_text())
     assert {'critical_value', 'type', 'multiplier_angle', 'mode'} <= set(data)
-    assert data['critical_value'] == pytest.approx(critical_value('retrograde', 'k')
+    assert data['critical_value'] == pytest.approx(paper_critical_value('retrograde', 'k')
                                                    .critical_value, rel=1e-9)
     assert 'Neimark-Sacker' in data['type'] and 'wavelength' in result.stdout
 
 
+@pytest.mark.slow
 def test_map_and_branch_commands_write_their_files(tmp_path):
     result = multileg('stability-map', '--gait', 'direct', '--x', 'period=4:8:3', '--y',
                       'k=0.8:2:3', '--out', tmp_path / 'map')
@@ -153,6 +169,7 @@ def test_map_and_branch_commands_write_their_files(tmp_path):
     assert (tmp_path / 'branch' / 'branch.png').stat().st_size > 1000
 
 
+@pytest.mark.quick
 @pytest.mark.parametrize('args, message', [
     (['critical', '--gait', 'direct', '--param', 'speed'], "unknown parameter 'speed'"),
     (['critical', '--gait', 'direct', '--param', 'k', '--set', 'mass=2'], 'mass is read-only'),
@@ -185,6 +202,7 @@ PAPER_WINDOW = (-0.48208579, -0.34461686)
 NARROW_K = 0.993
 
 
+@pytest.mark.quick
 @pytest.mark.parametrize('bracket', [['--bracket', '-0.45,-0.30'], ['--bracket=-0.45,-0.30'],
                                      ['--bracket', '-0.30,-0.45']])
 def test_a_negative_bracket_is_read_in_every_spelling(bracket):
@@ -193,6 +211,7 @@ def test_a_negative_bracket_is_read_in_every_spelling(bracket):
     assert f'phase_lag = {PAPER_WINDOW[1]:.8g}' in result.stdout
 
 
+@pytest.mark.quick
 def test_option_values_may_start_with_a_minus_sign_in_every_command(tmp_path):
     result = multileg('sweep', '--axis', 'phase_lag=-0.7,-0.6', '--t-end', '6', '--out',
                       tmp_path / 'sweep', '--set', 'offset=1.1', '--gait', 'retrograde')
@@ -202,6 +221,7 @@ def test_option_values_may_start_with_a_minus_sign_in_every_command(tmp_path):
     assert result.returncode == 0, result.stderr
 
 
+@pytest.mark.quick
 def test_the_scan_grid_finds_every_window_as_wide_as_its_stated_resolution():
     """Both ends of any window of the stated width are bracketed, wherever it lies."""
     rng = np.random.default_rng(3)
@@ -220,6 +240,7 @@ def test_the_scan_grid_finds_every_window_as_wide_as_its_stated_resolution():
             assert brackets[1][0] <= window[1] <= brackets[1][1]
 
 
+@pytest.mark.slow
 def test_critical_without_a_bracket_reports_both_ends_of_a_narrow_stable_window():
     """At k = 0.993 the retrograde wave is stable only for lags in a window a third as wide
     as the paper's (the old 25-value scan, 0.26 rad apart, found no crossing at all)."""
@@ -242,6 +263,7 @@ def test_critical_without_a_bracket_reports_both_ends_of_a_narrow_stable_window(
         assert with_bracket.critical_value == pytest.approx(result.critical_value, abs=1e-9)
 
 
+@pytest.mark.slow
 def test_critical_command_without_a_bracket_prints_both_ends_of_the_paper_window():
     result = multileg('critical', '--gait', 'retrograde', '--param', 'phase_lag')
     assert result.returncode == 0, result.stderr
@@ -250,6 +272,7 @@ def test_critical_command_without_a_bracket_prints_both_ends_of_the_paper_window
         assert f'phase_lag = {value:.8g}: the straight walk is stable {side} it' in result.stdout
 
 
+@pytest.mark.quick
 def test_the_old_module_path_still_works_and_says_where_things_went():
     import importlib
     import sys

@@ -10,6 +10,8 @@ from multileg_ros.core.model import ChainParameters
 from multileg_ros.core.simulator import ChainSimulator
 from multileg_ros.core.stepping import Event, LOCK_STEP_RETRY_WALL, RunSchedule, steps_per
 
+pytestmark = pytest.mark.quick
+
 
 class FakeClock:
     def __init__(self):

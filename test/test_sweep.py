@@ -2,7 +2,6 @@
 
 import csv
 import json
-import subprocess
 
 import numpy as np
 import pytest
@@ -13,7 +12,9 @@ from multileg_ros.core.floquet import floquet_analysis
 from multileg_ros.core.gaits import make_gait
 from multileg_ros.core.model import ChainParameters
 from multileg_ros.core.simulation import simulate, simulate_batch
-from ros_helpers import BIN
+from helpers import multileg
+
+pytestmark = pytest.mark.quick
 
 SMALL = dict(t_end=30.0, output_interval=0.1, perturbation=1e-3)
 
@@ -113,8 +114,7 @@ def test_dask_local_cluster_gives_the_same_table(tmp_path):
 ])
 def test_bad_axes_are_refused_before_any_work(tmp_path, axis, message):
     out = tmp_path / 'never'
-    result = subprocess.run([str(BIN / 'multileg'), 'sweep', '--axis', axis, '--out',
-                             str(out)], capture_output=True, text=True)
+    result = multileg('sweep', '--axis', axis, '--out', out)
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0], result.stderr
@@ -122,9 +122,8 @@ def test_bad_axes_are_refused_before_any_work(tmp_path, axis, message):
 
 
 def test_sweep_cli_writes_table_and_figure(tmp_path):
-    result = subprocess.run([str(BIN / 'multileg'), 'sweep', '--axis', 'phase_lag=-0.5:0.5:3',
-                             '--axis', 'period=4,6', '--t-end', '20', '--out', str(tmp_path),
-                             '--workers', '2'], capture_output=True, text=True)
+    result = multileg('sweep', '--axis', 'phase_lag=-0.5:0.5:3', '--axis', 'period=4,6',
+                      '--t-end', '20', '--out', tmp_path, '--workers', '2')
     assert result.returncode == 0, result.stderr
     assert len(read_csv(tmp_path / 'sweep.csv')) == 6
     assert (tmp_path / 'sweep.png').stat().st_size > 1000

@@ -11,8 +11,10 @@ import subprocess
 import sys
 import textwrap
 
+import pytest
+
 from multileg_ros.ros.node_main import TEARDOWN_LIMIT_WALL
-from ros_helpers import Output, start_process
+from helpers import Output, start_process
 
 HOLD_THE_GIL = 'import ctypes; ctypes.PyDLL(None).sleep(600)'
 
@@ -22,6 +24,7 @@ def run_python(source, timeout=60.0):
                           text=True, timeout=timeout)
 
 
+@pytest.mark.quick
 def test_a_process_stuck_with_the_gil_held_exits_with_its_status_and_says_why():
     done = run_python(f'''
         from multileg_ros.ros.teardown import arm_exit_deadline
@@ -34,6 +37,7 @@ def test_a_process_stuck_with_the_gil_held_exits_with_its_status_and_says_why():
                                         '[WARN] [probe]: deadline reached']
 
 
+@pytest.mark.quick
 def test_a_process_that_ends_in_time_keeps_its_own_status_and_prints_nothing():
     done = run_python('''
         import sys
@@ -44,6 +48,7 @@ def test_a_process_that_ends_in_time_keeps_its_own_status_and_prints_nothing():
     assert done.returncode == 5 and 'deadline' not in done.stdout + done.stderr
 
 
+@pytest.mark.nodes
 def test_a_node_whose_teardown_hangs_finishes_its_outputs_then_exits_0(tmp_path, domain_id):
     """SIGINT to a node whose destroy_node never returns: ``finish()`` has written its
     output, and the process exits 0 with the line, within the deadline."""

@@ -1,9 +1,9 @@
 """The chain's URDF against the model's kinematics, by an independent URDF library (yourdfpy)."""
 
 import math
-import subprocess
 
 import numpy as np
+import pytest
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -12,7 +12,7 @@ from std_msgs.msg import String
 from multileg_ros.core import model
 from multileg_ros.core.model import ChainParameters
 from multileg_ros.ros import conversions
-from ros_helpers import BIN, start_console_script, stop
+from helpers import multileg, start_console_script, stop
 import yourdfpy
 
 STATE_TOPICS = ['joint_states', 'head_pose', 'head_twist']
@@ -35,10 +35,10 @@ def q_of(head_pose, joint_angles):
     return np.concatenate(([x, y], yaw - np.concatenate(([0.0], np.cumsum(joint_angles)))))
 
 
+@pytest.mark.quick
 def test_offline_urdf_fk_is_the_models_link_endpoints(tmp_path):
     path = tmp_path / 'chain.urdf'
-    result = subprocess.run([str(BIN / 'multileg'), 'urdf', '--n-links', '7', '--link-length',
-                             '0.8', '--out', str(path)], capture_output=True, text=True)
+    result = multileg('urdf', '--n-links', '7', '--link-length', '0.8', '--out', path)
     assert result.returncode == 0, result.stderr
     params = ChainParameters(n_links=7, link_length=0.8)
     rng = np.random.default_rng(3)
@@ -50,6 +50,7 @@ def test_offline_urdf_fk_is_the_models_link_endpoints(tmp_path):
                                    atol=1e-9)
 
 
+@pytest.mark.nodes
 def test_published_description_places_every_joint_where_the_model_does(participant,
                                                                         domain_id, tmp_path):
     sim = start_console_script('sim_node', {'n_links': 6, 'perturbation': 0.4, 'seed': 5,

@@ -8,6 +8,8 @@ from multileg_ros.cli.main import build_parser
 from multileg_ros.core import gaits
 from multileg_ros.core.study_parameters import ALIASES, PARAMETERS, study_point
 
+pytestmark = pytest.mark.quick
+
 COMMANDS_WITH_PARAMETERS = {
     'simulate': ['--gait', 'direct', '--out', 'x'],
     'reproduce': ['--out', 'x'],

@@ -10,11 +10,11 @@ from multileg_ros.cli.common import (add_controller_arguments, add_gait_argument
                                      print_metrics_table, report_claims, timed, UsageError,
                                      write_json)
 from multileg_ros.core import analysis, gaits
-from multileg_ros.core.simulation import simulate, simulate_many
 
 
 def simulate_from_args(params, gait, args):
     """One run of ``gait`` with the integration options of ``args``, timed on stderr."""
+    from multileg_ros.core.simulation import simulate
     try:
         with timed(gait.name):
             return simulate(params, gait, args.t_end, method=args.method, rtol=args.rtol,
@@ -31,6 +31,7 @@ def cmd_reproduce(args):
     gait_list = [gait for _, gait in points]
     out_dir = prepare_out_dir(args.out)
     if args.method == 'RK45':
+        from multileg_ros.core.simulation import simulate_many
         # The three bodies together, each with its own adaptive step.
         try:
             with timed(', '.join(gaits.GAIT_NAMES)):

@@ -10,7 +10,6 @@ import math
 
 import numpy as np
 
-from multileg_ros.core import kernel
 from multileg_ros.core.model import finite_float
 
 __all__ = ['GAIT_NAMES', 'MAX_FORCE', 'WaveGait', 'make_gait', 'sampled_forces', 'signed_lag',
@@ -56,6 +55,8 @@ def sampled_forces(gait_list, times, n_links, hold=0.0):
     -------
     numpy.ndarray, shape (S, B, n_links)
     """
+    # Loaded here: naming a gait (a command's defaults and arguments) needs no compiler.
+    from multileg_ros.core import kernel
     times = np.ascontiguousarray(times, dtype=float).reshape(-1)
     out = np.empty((times.size, len(gait_list), n_links))
     kernel.wave_samples_into(wave_array(gait_list), times, float(hold), out)

@@ -8,6 +8,7 @@ element.
 """
 
 from array import array
+import functools
 import math
 
 import numpy as np
@@ -153,6 +154,15 @@ def command_from_serialized(raw, n_links, max_force=math.inf):
     return forces_from_msg(msg, n_links, max_force), answered_time_ns(msg)
 
 
+@functools.lru_cache(maxsize=None)
+def _running_typestore():
+    """rosbags' type store of the running distribution, built once per process (a node
+    serializes several templates at start)."""
+    from rosbags.typesys import get_typestore
+    from multileg_ros.ros.distributions import bag_format, running_distribution
+    return get_typestore(bag_format(running_distribution()).typestore)
+
+
 def canonical_bytes(data, message_type):
     """The bytes the publish path sends for the message that ``data`` (rclpy's
     ``serialize_message``) holds: serialized again by rosbags, whose bytes are those a bag
@@ -165,10 +175,8 @@ def canonical_bytes(data, message_type):
         When rosbags' definition of the type is not the running distribution's.
     """
     from rclpy.serialization import deserialize_message
-    from rosbags.typesys import get_typestore
-    from multileg_ros.ros.distributions import bag_format, running_distribution
     from multileg_ros.ros.interfaces import type_name
-    store = get_typestore(bag_format(running_distribution()).typestore)
+    store = _running_typestore()
     name = type_name(message_type)
     message = None
     for end in range(len(data), max(4, len(data) - 64), -1):

@@ -1,11 +1,17 @@
-"""Real nodes in real processes, and an in-test rclpy participant on its own domain."""
+"""The suite's helpers, one home for each: the ``multileg`` command as a user types it, real
+nodes in real processes, lock-step recordings, bags read back, and an in-test rclpy participant
+on its own domain."""
 
+import atexit
+import functools
 import itertools
 import os
 from pathlib import Path
+import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 
@@ -110,17 +116,22 @@ def kill_leftovers():
             process.wait()
 
 
-def stop(process, timeout=15.0):
-    """SIGINT the process; returns (exit status, its output)."""
+def stop(process, timeout=15.0, output=None):
+    """SIGINT the process; returns (exit status, its output).  ``output``: the
+    :class:`Output` that collects it, where one does."""
     if process.poll() is None:
         process.send_signal(2)
     try:
-        output, _ = process.communicate(timeout=timeout)
+        if output is None:
+            text, _ = process.communicate(timeout=timeout)
+        else:
+            process.wait(timeout)
+            text = output.text()
     except subprocess.TimeoutExpired:
         abort_showing_stacks(process)
-        output, _ = process.communicate()
-        pytest.fail(f'process did not stop on SIGINT:\n{output}')
-    return process.returncode, output
+        text = process.communicate()[0] if output is None else output.text()
+        pytest.fail(f'process did not stop on SIGINT:\n{text}')
+    return process.returncode, text
 
 
 class Output:
@@ -135,13 +146,21 @@ class Output:
         for line in process.stdout:
             self.lines.append(line)
 
+    def has(self, text):
+        """Whether a line so far holds ``text``."""
+        return any(text in line for line in list(self.lines))
+
     def wait_for(self, text, timeout=30.0):
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            if any(text in line for line in self.lines):
+            if self.has(text):
                 return
             time.sleep(0.02)
         pytest.fail(f'no {text!r} within {timeout} s:\n' + ''.join(self.lines))
+
+    def text_so_far(self):
+        """The lines collected so far, the process still running."""
+        return ''.join(list(self.lines))
 
     def text(self):
         self.thread.join(10.0)
@@ -170,6 +189,19 @@ class Participant:
             self.executor.spin_once(timeout_sec=0.05)
         if not predicate():
             pytest.fail(f'timed out after {timeout} s waiting for {what}')
+
+    def publish_until(self, publisher, message, heard, timeout, what, period=0.1):
+        """Publish ``message`` every ``period`` seconds until ``heard()`` is true: the other
+        side shows it has heard (a line it logs, a message it answers with).  A match seen
+        from this side alone does not tell that the other side has matched this writer yet."""
+        deadline = time.monotonic() + timeout
+        while not heard():
+            if time.monotonic() >= deadline:
+                pytest.fail(f'timed out after {timeout} s publishing until {what}')
+            publisher.publish(message)
+            next_publish = time.monotonic() + period
+            while not heard() and time.monotonic() < next_publish:
+                self.executor.spin_once(timeout_sec=0.02)
 
     def spin_for(self, seconds):
         deadline = time.monotonic() + seconds
@@ -201,3 +233,100 @@ class Participant:
         self.executor.shutdown()
         self.node.destroy_node()
         self.context.try_shutdown()
+
+
+def multileg(*args, timeout=600):
+    """Run the installed ``multileg`` command with ``args``; its completed process (text)."""
+    return subprocess.run([str(BIN / 'multileg'), *map(str, args)], capture_output=True,
+                          text=True, timeout=timeout)
+
+
+@functools.lru_cache(maxsize=None)
+def paper_reproduction():
+    """``multileg reproduce`` with every default, run once per session for every test that
+    reads it (none changes it): its completed process and its output directory."""
+    out = Path(tempfile.mkdtemp(prefix='multileg_reproduce_'))
+    atexit.register(shutil.rmtree, out, ignore_errors=True)
+    return multileg('reproduce', '--out', out), out
+
+
+def start_multileg(*args):
+    """Start ``multileg args`` in a session of its own (its output merged, as text)."""
+    process = subprocess.Popen([str(BIN / 'multileg'), *map(str, args)],
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                               start_new_session=True)
+    STARTED.append(process)
+    return process
+
+
+def finish(process, timeout):
+    """Wait for a process to end by itself (stopping it on failure); returns its output."""
+    try:
+        return process.communicate(timeout=timeout)[0]
+    except BaseException:
+        stop(process)
+        raise
+
+
+def start_recorder(output, domain_id, **parameters):
+    """bag_recorder writing to ``output``."""
+    return start_console_script('bag_recorder', {'output': str(output), **parameters},
+                                domain_id)
+
+
+def lock_step_recording(bag, domain_id, label, duration, perturbation, driver,
+                        driver_parameters, steps_per_command=5):
+    """A lock-step bag of sim_node driven by ``driver`` (gait_node or controller_node);
+    returns sim_node's and the driver's output."""
+    recorder = start_recorder(bag, domain_id, label=label, use_sim_time=True)
+    sim = start_console_script('sim_node', {
+        'lock_step': True, 'duration': duration, 'steps_per_command': steps_per_command,
+        'publish_rate': 100.0 / steps_per_command, 'wait_for_subscribers': 1,
+        'perturbation': perturbation}, domain_id)
+    driving = start_console_script(driver, {'lock_step': True, **driver_parameters},
+                                   domain_id)
+    try:
+        sim_output = finish(sim, 300)
+    finally:
+        driver_status, driver_log = stop(driving)
+        recorder_status, recorder_log = stop(recorder)
+    assert (sim.returncode, driver_status, recorder_status) == (0, 0, 0), (
+        sim_output + driver_log + recorder_log)
+    return sim_output, driver_log
+
+
+def gait_recording(directory, domain_id, gait, duration, perturbation, steps_per_command=5):
+    """A lock-step bag ``directory/gait`` of ``gait``; returns the bag and sim_node's output."""
+    bag = directory / gait
+    sim_output, _ = lock_step_recording(bag, domain_id, gait, duration, perturbation,
+                                        'gait_node', {'gait': gait}, steps_per_command)
+    return bag, sim_output
+
+
+def read_bag(path):
+    """``{topic: [(log time, message)]}`` with rosbags (the Kilted type store)."""
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import get_typestore, Stores
+    typestore = get_typestore(Stores.ROS2_KILTED)
+    messages = {}
+    with Reader(path) as reader:
+        for connection, timestamp, raw in reader.messages():
+            msg = typestore.deserialize_cdr(raw, connection.msgtype)
+            messages.setdefault(connection.topic, []).append((timestamp, msg))
+    return messages
+
+
+def recorder_counts(log):
+    """``{topic: messages}`` from the line bag_recorder prints when it has closed its bag."""
+    import re
+    closed = re.search(r'\[bag_recorder\] closed \S+ \((.*)\)$', log, re.M)
+    assert closed, f'bag_recorder did not say it closed its bag:\n{log}'
+    return {topic: int(count) for topic, count in
+            (item.rsplit(': ', 1) for item in closed.group(1).split(', ') if item)}
+
+
+def bag_counts(path):
+    """``{topic: messages}`` of a bag, as its metadata gives them."""
+    from rosbags.rosbag2 import Reader
+    with Reader(path) as reader:
+        return {connection.topic: connection.msgcount for connection in reader.connections}

@@ -1,0 +1,56 @@
+"""Every test carries exactly one tier; a test that carries none or two fails, and a run says
+what each tier cost."""
+
+from pathlib import Path
+import re
+
+import pytest
+
+pytestmark = pytest.mark.quick
+
+INI = (Path(__file__).resolve().parent.parent / 'pytest.ini').read_text()
+
+
+def test_a_test_without_a_tier_or_with_two_fails_and_each_tier_is_timed(pytester,
+                                                                          monkeypatch):
+    monkeypatch.delenv('MULTILEG_TIER_REPORT', raising=False)
+    pytester.makeini(INI.replace('testpaths = test\n', ''))
+    pytester.makepyfile(test_probe='''
+        import pytest
+
+        @pytest.mark.quick
+        def test_one_tier():
+            pass
+
+        def test_no_tier():
+            pass
+
+        @pytest.mark.quick
+        @pytest.mark.slow
+        def test_two_tiers():
+            pass
+        ''')
+    report = pytester.path / 'tiers.txt'
+    monkeypatch.setenv('MULTILEG_TIER_REPORT', str(report))
+    result = pytester.runpytest_inprocess('-p', 'tiers')
+    result.assert_outcomes(passed=1, errors=2)
+    result.stdout.re_match_lines([
+        '.*' + re.escape('test_no_tier carries tier marker(s) none: give it exactly one of '
+                         'quick, nodes, slow'),
+        '.*' + re.escape("test_two_tiers carries tier marker(s) ['quick', 'slow']")])
+    assert report.read_text().splitlines()[0].startswith('tier quick: 1 tests, ')
+    assert 'tier untiered: 2 tests' in report.read_text()
+
+
+def test_an_unknown_marker_is_an_error(pytester):
+    pytester.makeini(INI.replace('testpaths = test\n', ''))
+    pytester.makepyfile(test_probe='''
+        import pytest
+
+        @pytest.mark.quik
+        def test_misspelt():
+            pass
+        ''')
+    result = pytester.runpytest_inprocess('-p', 'tiers')
+    assert result.ret != 0
+    result.stdout.fnmatch_lines(["*'quik' not found in `markers` configuration option*"])

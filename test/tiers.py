@@ -1,0 +1,59 @@
+"""The suite's tiers (pytest.ini describes them): every test carries exactly one, and the time
+of each tier is summed and printed at the end of a run (and, where ``MULTILEG_TIER_REPORT``
+names a file, written there: ``.ci/run`` prints it for each environment)."""
+
+import os
+from pathlib import Path
+
+import pytest
+
+# In the order the summary prints them.
+TIERS = ('quick', 'nodes', 'slow')
+
+
+def tiers_of(item):
+    """The tier markers ``item`` carries (module, class and its own), without repeats."""
+    return sorted({mark.name for mark in item.iter_markers() if mark.name in TIERS})
+
+
+def pytest_runtest_setup(item):
+    """A test that carries no tier, or more than one, fails before it runs."""
+    tiers = tiers_of(item)
+    if len(tiers) != 1:
+        pytest.fail(f'{item.nodeid} carries tier marker(s) {tiers or "none"}: give it exactly '
+                    f'one of {", ".join(TIERS)} (see pytest.ini)', pytrace=False)
+
+
+class TierClock:
+    """Sums the time of each tier's tests (setup, call and teardown) and prints one line per
+    tier at the end: what each tier costs in one run of the whole suite."""
+
+    def __init__(self):
+        self.tests = dict.fromkeys(TIERS + ('untiered',), 0)
+        self.seconds = dict.fromkeys(TIERS + ('untiered',), 0.0)
+
+    def pytest_runtest_logreport(self, report):
+        tiers = [name for name in TIERS if name in report.keywords]
+        tier = tiers[0] if len(tiers) == 1 else 'untiered'
+        self.seconds[tier] += report.duration
+        if report.when == 'setup':
+            self.tests[tier] += 1
+
+    def pytest_terminal_summary(self, terminalreporter):
+        lines = [f'tier {tier}: {count} tests, {self.seconds[tier]:.1f} s'
+                 for tier, count in self.tests.items() if count]
+        if not lines:
+            return
+        terminalreporter.section('time by tier')
+        for line in lines:
+            terminalreporter.write_line(line)
+        # .ci/run prints them again at its end, for each environment.
+        report = os.environ.get('MULTILEG_TIER_REPORT')
+        if report:
+            Path(report).write_text(''.join(line + '\n' for line in lines))
+
+
+def pytest_configure(config):
+    config.pluginmanager.register(TierClock(), 'tier_clock')
+
+
