@@ -34,7 +34,8 @@ from multileg_ros.core import kernel, model
 from multileg_ros.core.dense import accelerations_dense
 from multileg_ros.core.gaits import GAIT_NAMES, make_gait, WaveGait
 from multileg_ros.core.model import ChainParameters
-from multileg_ros.core.simulation import initial_state, simulate_batch, simulate_many
+from multileg_ros.core.offline import run as run_offline
+from multileg_ros.core.states import initial_state
 
 REPOSITORY = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
@@ -144,7 +145,7 @@ def bench_reproduction_integration(full):
                       atol=1e-6)
 
     def project():
-        simulate_many(params, gait_list, t_end, perturbation=1e-9)
+        run_offline(params, gait_list, t_end, perturbation=1e-9)
 
     b, p, ratio = paired(baseline, project, 3 if full else 1, 1)
     row('integration: paper reproduction, 3 gaits,', '(a) + solve_ivp RK45', b, p, 's', ratio,
@@ -156,8 +157,9 @@ def bench_closed_loop():
     """600 time units of the phase-feedback gait (sigma = 1), commands every 0.05, RK4 at
     0.01: the Python method and the compiled form against the plain loop."""
     from baselines import closed_loop_rk4_run
-    from multileg_ros.core.controllers import load_controller, observe, run_controller
-    spec, t_end = 'multileg_ros.controllers.phase_feedback:PhaseFeedbackGait', 600.0
+    from multileg_ros.controller_loader import load_controller
+    from multileg_ros.core.controllers import observe
+    spec, t_end = 'multileg_ros.example_controllers.phase_feedback:PhaseFeedbackGait', 600.0
     params = ChainParameters()
     chain = DenseChain()
     state0 = initial_state(params, perturbation=1e-3)
@@ -172,8 +174,8 @@ def bench_closed_loop():
 
     def project(compiled):
         controller = load_controller(spec, 10, {'sigma': 1.0})
-        return run_controller(params, controller, t_end, 0.01, perturbation=1e-3,
-                              compiled=compiled).result.q
+        return run_offline(params, controller, t_end, step=0.01, perturbation=1e-3,
+                           compiled=compiled).q
 
     # The yardstick computes what the project computes.
     started = time.perf_counter()
@@ -276,7 +278,8 @@ def bench_sweep(full):
     lags = np.linspace(-np.pi, np.pi, n_bodies)
     gait_list = [WaveGait(phase_lag=lag) for lag in lags]
     start = time.perf_counter()
-    simulate_batch(params, gait_list, t_end, step=step, output_interval=0.1, perturbation=1e-6)
+    run_offline(params, gait_list, t_end, method='rk4', step=step, output_interval=0.1,
+                perturbation=1e-6)
     project = time.perf_counter() - start
     # One by one with the plain RK4 loop: 10 bodies over t_end_sample, scaled up.
     sample_bodies, t_sample = 10, (t_end if full else 6.0)
@@ -486,7 +489,7 @@ def bench_long_bodies(executor):
     """sim_node free-running (real-time factor 0) at N = 400 and 1000, 100 states and 10
     marker arrays per simulated second, a listener on every topic in another process: the
     real-time factor by arrival, and the floor (RK4 alone, one publish of each message)."""
-    from multileg_ros.core.simulator import ChainSimulator
+    from multileg_ros.core.stepped_body import ChainSimulator
     from multileg_ros.ros.conversions import joint_state_serializer
     from multileg_ros.ros.urdf import joint_names
     for n_links, duration, target, domain_id in ((400, 60.0, 60, 94), (1000, 30.0, 30, 95)):

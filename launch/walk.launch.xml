@@ -5,7 +5,7 @@
 
     ros2 launch multileg_ros walk.launch.xml gait:=direct
     ros2 launch multileg_ros walk.launch.xml gait:=retrograde lock_step:=true record:=true
-    ros2 launch multileg_ros walk.launch.xml controller:=multileg_ros.controllers.head_speed:HeadSpeedPI
+    ros2 launch multileg_ros walk.launch.xml controller:=multileg_ros.example_controllers.head_speed:HeadSpeedPI
 
   controller:=module:Class runs controller_node with that controller in place of gait_node.
 -->

@@ -19,7 +19,7 @@ from multileg_ros.ros import conversions
 from multileg_ros.ros.bags import read_run
 from multileg_ros.core.gaits import make_gait
 from multileg_ros.core.model import ChainParameters
-from multileg_ros.core.simulation import simulate
+from multileg_ros.core.offline import run as run_offline
 from helpers import (bag_counts, finish, gait_recording, multileg, Output, read_bag,
                      recorder_counts, start_console_script, start_recorder, stop)
 
@@ -95,8 +95,8 @@ def test_bag_metrics_equal_offline_simulation(tmp_path, domain_id):
     analyzed = multileg('analyze', bag, '--json', out)
     assert analyzed.returncode == 0, analyzed.stderr
     from_bag = json.loads(out.read_text())['direct']
-    offline = simulate(ChainParameters(), make_gait('direct'), 40.0, method='rk4', step=0.01,
-                       hold_interval=0.05, output_interval=0.05, perturbation=1e-3, seed=0)
+    offline = run_offline(ChainParameters(), make_gait('direct'), 40.0, method='rk4', step=0.01,
+                          hold_interval=0.05, output_interval=0.05, perturbation=1e-3, seed=0)
     expected = analysis.result_metrics(offline)
     assert from_bag['onset_time'] is not None and from_bag['growth_rate'] is not None
     assert from_bag['onset_time'] == pytest.approx(expected['onset_time'], abs=1e-6)

@@ -98,8 +98,8 @@ def critical(out):
 
 
 # The example controllers (their compiled forms are held to these in test_controllers).
-CONTROLLERS = {'head_speed': 'multileg_ros.controllers.head_speed:HeadSpeedPI',
-               'phase_feedback': 'multileg_ros.controllers.phase_feedback:PhaseFeedbackGait'}
+CONTROLLERS = {'head_speed': 'multileg_ros.example_controllers.head_speed:HeadSpeedPI',
+               'phase_feedback': 'multileg_ros.example_controllers.phase_feedback:PhaseFeedbackGait'}
 
 
 def closed_loop(out):

@@ -29,8 +29,9 @@ def assert_paper_claims(metrics):
             > direct['late_head_speed'])
 
 
-@pytest.mark.quick
-@pytest.mark.parametrize('extra', [[], ['--perturbation', '1e-6']])
+@pytest.mark.parametrize('extra', [pytest.param([], marks=pytest.mark.quick),
+                                   pytest.param(['--perturbation', '1e-6'],
+                                                marks=pytest.mark.slow)])
 def test_reproduce_holds_the_papers_claims(tmp_path, extra):
     if extra:
         out = tmp_path
@@ -143,6 +144,18 @@ def test_run_with_duration_ends_by_itself(tmp_path, processes):
                       '--domain-id', fresh_domain_id(), *processes, timeout=120)
     assert result.returncode == 0, result.stderr
     assert 'reached duration 5 s after publishing 501 states' in result.stderr
+
+
+@pytest.mark.nodes
+@pytest.mark.parametrize('processes', [[], ['--one-process']], ids=['two', 'one'])
+def test_run_as_fast_as_possible_is_lock_step(processes):
+    """With a gait, real-time factor 0 is lock-step (the time rule), and sim_node says so."""
+    result = multileg('run', '--gait', 'direct', '--duration', '2', '--real-time-factor', '0',
+                      '--domain-id', fresh_domain_id(), *processes, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert 'lock-step: 1 step(s) per link_forces command, publishing /clock' in result.stderr
+    assert '[gait_node]: direct gait for 10 links, lock-step' in result.stderr
+    assert 'reached duration 2 s after publishing 201 states' in result.stderr
 
 
 def process_state(pid):

@@ -6,15 +6,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from multileg_ros.core.controllers import load_controller, run_controller
+from multileg_ros.controller_loader import load_controller
 from multileg_ros.core.gaits import make_gait
 from multileg_ros.core.model import ChainParameters
-from multileg_ros.core.simulation import simulate
+from multileg_ros.core.offline import run as run_offline
 from multileg_ros.ros.bags import read_run
 from helpers import fresh_domain_id, lock_step_recording, multileg
 
-HEAD_SPEED = 'multileg_ros.controllers.head_speed:HeadSpeedPI'
-PHASE_FEEDBACK = 'multileg_ros.controllers.phase_feedback:PhaseFeedbackGait'
+HEAD_SPEED = 'multileg_ros.example_controllers.head_speed:HeadSpeedPI'
+PHASE_FEEDBACK = 'multileg_ros.example_controllers.phase_feedback:PhaseFeedbackGait'
 FAILING = f'{Path(__file__).parent / "controller_examples.py"}:Failing'
 PARAMS = ChainParameters()
 
@@ -24,31 +24,31 @@ PARAMS = ChainParameters()
 @pytest.mark.parametrize('compiled', [False, True], ids=['python', 'compiled'])
 def test_phase_feedback_without_feedback_is_the_held_open_loop_wave_bit_for_bit(
         gait, compiled):
-    open_loop = simulate(PARAMS, make_gait(gait), 60.0, method='rk4', step=0.01,
-                         hold_interval=0.05, output_interval=0.05, perturbation=1e-3)
+    open_loop = run_offline(PARAMS, make_gait(gait), 60.0, method='rk4', step=0.01,
+                            hold_interval=0.05, output_interval=0.05, perturbation=1e-3)
     lag = make_gait(gait).phase_lag
     controller = load_controller(PHASE_FEEDBACK, 10, {'sigma': 0.0, 'phase_lag': lag})
-    closed = run_controller(PARAMS, controller, 60.0, perturbation=1e-3, compiled=compiled)
-    assert closed.error is None
-    assert np.array_equal(closed.result.time, open_loop.time)
-    assert np.array_equal(closed.result.q, open_loop.q)
-    assert np.array_equal(closed.result.qd, open_loop.qd)
+    closed = run_offline(PARAMS, controller, 60.0, perturbation=1e-3, compiled=compiled)
+    assert closed.outcome.finished
+    assert np.array_equal(closed.time, open_loop.time)
+    assert np.array_equal(closed.q, open_loop.q)
+    assert np.array_equal(closed.qd, open_loop.qd)
     assert np.abs(open_loop.joint_angles).max() > 1e-3  # a body that bends, not a line
 
 
 @pytest.mark.quick
 def test_the_feedback_changes_the_run():
     """σ reaches the body: a nonzero gain gives another run (the test above is not empty)."""
-    runs = [run_controller(PARAMS, load_controller(PHASE_FEEDBACK, 10, {'sigma': sigma}), 60.0,
-                           perturbation=1e-2).result for sigma in (0.0, 2.0)]
+    runs = [run_offline(PARAMS, load_controller(PHASE_FEEDBACK, 10, {'sigma': sigma}), 60.0,
+                        perturbation=1e-2) for sigma in (0.0, 2.0)]
     assert np.abs(runs[0].q - runs[1].q).max() > 1e-6
 
 
 @pytest.mark.quick
 def test_the_head_speed_controller_holds_its_target_within_one_percent():
     target = 1.8
-    run = run_controller(PARAMS, load_controller(HEAD_SPEED, 10, {'target_speed': target}),
-                         600.0, perturbation=1e-9).result
+    run = run_offline(PARAMS, load_controller(HEAD_SPEED, 10, {'target_speed': target}),
+                      600.0, perturbation=1e-9)
     per_period = int(round(6.0 / 0.05))
     speed = run.head_speed
     averages = {int(round(run.time[k])): speed[k:k + per_period].mean()
@@ -66,8 +66,8 @@ def test_the_head_speed_controller_holds_its_target_within_one_percent():
                                           (PHASE_FEEDBACK, {'sigma': 1.5})],
                          ids=['head_speed', 'phase_feedback'])
 def test_the_compiled_form_is_the_python_method(spec, values):
-    runs = [run_controller(PARAMS, load_controller(spec, 10, values), 120.0, perturbation=1e-2,
-                           compiled=compiled).result for compiled in (False, True)]
+    runs = [run_offline(PARAMS, load_controller(spec, 10, values), 120.0, perturbation=1e-2,
+                        compiled=compiled) for compiled in (False, True)]
     assert runs[1].settings['form'] == 'compiled'
     np.testing.assert_array_equal(runs[0].q, runs[1].q)
     np.testing.assert_array_equal(runs[0].forces, runs[1].forces)
@@ -125,8 +125,7 @@ def lock_step_controller_run(tmp_path, spec, values, duration, perturbation):
 def test_a_lock_step_ros_run_is_the_offline_run(tmp_path, spec, values):
     bag, _ = lock_step_controller_run(tmp_path, spec, values, 30.0, 1e-2)
     recorded = read_run(bag)
-    offline = run_controller(PARAMS, load_controller(spec, 10, values), 30.0,
-                             perturbation=1e-2).result
+    offline = run_offline(PARAMS, load_controller(spec, 10, values), 30.0, perturbation=1e-2)
     assert np.array_equal(recorded.time.round(9), offline.time.round(9))
     np.testing.assert_allclose(recorded.q, offline.q, rtol=0, atol=1e-9)
     np.testing.assert_allclose(recorded.qd, offline.qd, rtol=0, atol=1e-9)
@@ -146,17 +145,17 @@ def test_a_bad_return_keeps_the_last_good_command_and_the_run_goes_on(tmp_path):
 def test_the_closed_loops_floquet_exponent_is_the_growth_of_its_runs():
     """Checked against two things outside the monodromy: the growth a run shows, and the
     open loop's exponent (continuous forcing, core.floquet)."""
-    from multileg_ros.core.closed_loop import closed_loop_floquet
-    from multileg_ros.core.floquet import floquet_analysis
+    from multileg_ros.core.floquet import closed_loop_floquet, floquet_analysis
     exponents = {}
     for sigma in (0.0, 2.0):
         controller = load_controller(PHASE_FEEDBACK, 10, {'sigma': sigma})
         analysis = closed_loop_floquet(PARAMS, controller, 6.0)
         assert analysis.periodicity_error < 1e-9
-        np.testing.assert_allclose(analysis.neutral, 1.0, atol=1e-6)  # the plane's symmetries
+        # The plane's symmetries.
+        np.testing.assert_allclose(analysis.neutral_multipliers, 1.0, atol=1e-6)
         # The oscillator phases: a shifted phase is not pulled back.
         assert np.sum(np.abs(np.abs(analysis.multipliers) - 1.0) < 1e-6) >= 10
-        run = run_controller(PARAMS, controller, 300.0, perturbation=1e-9).result
+        run = run_offline(PARAMS, controller, 300.0, perturbation=1e-9)
         assert analysis.leading_exponent == pytest.approx(run.metrics()['growth_rate'],
                                                           rel=0.01)
         exponents[sigma] = analysis.leading_exponent
@@ -167,7 +166,7 @@ def test_the_closed_loops_floquet_exponent_is_the_growth_of_its_runs():
     assert exponents[0.0] == pytest.approx(continuous.leading_exponent, rel=1e-3)
 
 
-@pytest.mark.quick
+@pytest.mark.slow
 def test_a_sweep_over_a_controller_parameter_resumes(tmp_path):
     arguments = ['sweep', '--controller', PHASE_FEEDBACK, '--axis', 'sigma=0,2', '--set',
                  'k=1.1', '--t-end', '60', '--out', tmp_path]

@@ -6,7 +6,7 @@ import pytest
 from multileg_ros.core import floquet, model
 from multileg_ros.core.gaits import make_gait
 from multileg_ros.core.model import ChainParameters
-from multileg_ros.core.simulation import simulate
+from multileg_ros.core.offline import run as run_offline
 
 pytestmark = pytest.mark.quick
 
@@ -33,8 +33,8 @@ def test_leading_exponent_is_the_growth_rate_of_a_perturbed_run(gait_name):
     rng = np.random.default_rng(3)
     size = 1e-12 if gait_name == 'direct' else 1e-9
     state0[3:params.n_links + 2] += size * np.cumsum(rng.standard_normal(params.n_links - 1))
-    run = simulate(params, gait, 240.0 if gait_name == 'direct' else 600.0, rtol=1e-10,
-                   atol=1e-14, output_interval=0.1, state0=state0)
+    run = run_offline(params, gait, 240.0 if gait_name == 'direct' else 600.0, rtol=1e-10,
+                      atol=1e-14, output_interval=0.1, state0=state0)
     envelope = np.max(np.abs(model.joint_angles(run.q)), axis=1)
     window = (run.time > 40.0) & (envelope < 1e-3)
     assert window.sum() > 500
@@ -55,8 +55,8 @@ def test_periodic_walk_is_periodic_for_uneven_forcing():
     params = ChainParameters(n_links=7)
     gait = make_gait('direct', phase_lag=0.3)
     state = floquet.periodic_straight_walk(params, gait)
-    run = simulate(params, gait, gait.period, rtol=1e-11, atol=1e-13, state0=state,
-                   output_interval=gait.period / 50)
+    run = run_offline(params, gait, gait.period, rtol=1e-11, atol=1e-13, state0=state,
+                      output_interval=gait.period / 50)
     speed = run.qd[:, 0]
     assert np.ptp(speed) > 1e-3
     np.testing.assert_allclose(run.qd[-1], state[9:], atol=1e-8)

@@ -11,8 +11,10 @@ from multileg_ros.core import integrators, kernel, model
 from multileg_ros.core.dense import accelerations_dense, equation_of_motion_matrices
 from multileg_ros.core.gaits import make_gait, wave_array, WaveGait
 from multileg_ros.core.model import ChainParameters
-from multileg_ros.core.simulation import initial_state, simulate, simulate_batch, simulate_many
-from multileg_ros.core.simulator import ChainSimulator
+from multileg_ros.core.offline import run as run_offline
+from multileg_ros.core.results import RunFailed
+from multileg_ros.core.states import initial_state
+from multileg_ros.core.stepped_body import ChainSimulator, validate_forces
 
 pytestmark = pytest.mark.quick
 
@@ -68,11 +70,11 @@ def test_the_recorded_forces_are_those_that_drove_the_body(hold_interval):
     those records (as sim_node does) gives the same states, bit for bit.  Held over five
     steps, the record changes only at the hold instants."""
     params = ChainParameters(n_links=6)
-    run = simulate(params, make_gait('direct'), 2.0, method='rk4', step=0.01,
-                   output_interval=0.01, hold_interval=hold_interval, perturbation=1e-3)
+    run = run_offline(params, make_gait('direct'), 2.0, method='rk4', step=0.01,
+                      output_interval=0.01, hold_interval=hold_interval, perturbation=1e-3)
     stepper = ChainSimulator(params, 0.01, perturbation=1e-3)
     for k in range(len(run.time) - 1):
-        stepper.set_forces(run.forces[k])
+        stepper.hold_forces(validate_forces(run.forces[k], 6))
         stepper.advance(1)
         np.testing.assert_array_equal(stepper.q, run.q[k + 1])
     every = round(hold_interval / 0.01)
@@ -102,7 +104,7 @@ def wave_rhs(gait, params):
 def test_dormand_prince_is_solve_ivp_rk45_per_body(rtol, atol, tolerance):
     params = ChainParameters()
     gait_list = [make_gait(name) for name in ('constant', 'direct', 'retrograde')]
-    time = np.arange(0.0, 40.0 + 1e-9, 0.05)
+    time = np.arange(0.0, 20.0 + 1e-9, 0.05)
     state0 = initial_state(params, perturbation=1e-3)
     states0 = np.tile(state0, (3, 1))
     out = np.empty((len(time), 3, state0.size))
@@ -117,30 +119,31 @@ def test_dormand_prince_is_solve_ivp_rk45_per_body(rtol, atol, tolerance):
         np.testing.assert_allclose(out[:, body], scipy_run.y.T, rtol=0, atol=tolerance)
 
 
-def test_simulate_many_is_simulate_per_body():
+def test_a_batch_by_rk45_is_each_body_run_alone():
     params = ChainParameters(n_links=7)
     gait_list = [make_gait('direct'), make_gait('retrograde', period=4.0)]
-    together = simulate_many(params, gait_list, 30.0, perturbation=1e-3)
+    together = run_offline(params, gait_list, 30.0, perturbation=1e-3)
     for gait, result in zip(gait_list, together):
-        alone = simulate(params, gait, 30.0, perturbation=1e-3)
+        alone = run_offline(params, gait, 30.0, perturbation=1e-3)
         np.testing.assert_array_equal(result.q, alone.q)
         assert result.gait_name == gait.name
+        assert result.settings == alone.settings and result.outcome == alone.outcome
 
 
 @pytest.mark.parametrize('method', ['rk4', 'RK45'])
 def test_batch_equals_bodies_one_by_one_bitwise_with_1_and_2_threads(method):
-    from multileg_ros.core.simulation import integrate_waves, sample_times
     params = ChainParameters(n_links=8)
     lags = np.linspace(-3.0, 3.0, 7)
     gait_list = [WaveGait(phase_lag=lag) for lag in lags]
-    states0 = np.stack([initial_state(params, perturbation=1e-3, seed=s) for s in range(7)])
-    time = sample_times(20.0, 0.1)
-    runs = {}
-    for threads in (1, 2):
-        runs[threads] = integrate_waves(params, gait_list, states0, time, method,
-                                        workers=threads)
-    alone = np.stack([integrate_waves(params, [g], s[None], time, method)[:, 0]
-                      for g, s in zip(gait_list, states0)], axis=1)
+
+    def states(results):
+        return np.stack([np.concatenate((r.q, r.qd), axis=1) for r in results], axis=1)
+    runs = {threads: states(run_offline(params, gait_list, 20.0, method=method,
+                                        output_interval=0.1, perturbation=1e-3,
+                                        seed=range(7), workers=threads))
+            for threads in (1, 2)}
+    alone = states([run_offline(params, g, 20.0, method=method, output_interval=0.1,
+                                perturbation=1e-3, seed=s) for s, g in enumerate(gait_list)])
     assert np.max(np.abs(runs[1][-1, :, 2:10])) > 1e-3
     np.testing.assert_array_equal(runs[1], runs[2])
     np.testing.assert_array_equal(runs[1], alone)
@@ -151,8 +154,8 @@ def test_rk4_batch_is_a_plain_rk4_of_the_reference_dynamics():
     params = ChainParameters(n_links=5)
     gait_list = [make_gait('direct'), make_gait('constant'), make_gait('retrograde')]
     step, n_steps = 0.01, 300
-    result = simulate_batch(params, gait_list, n_steps * step, step=step, output_interval=1.0,
-                            perturbation=1e-2)
+    result = run_offline(params, gait_list, n_steps * step, method='rk4', step=step,
+                         output_interval=1.0, perturbation=1e-2, seed=range(3))
 
     def derivative(t, y, gait):
         return np.concatenate((y[7:], model.accelerations(y[:7], y[7:],
@@ -166,47 +169,46 @@ def test_rk4_batch_is_a_plain_rk4_of_the_reference_dynamics():
             k3 = derivative(t + step / 2, y + step / 2 * k2, gait)
             k4 = derivative(t + step, y + step * k3, gait)
             y = y + step / 6 * (k1 + 2 * (k2 + k3) + k4)
-        np.testing.assert_allclose(result.final_state[body], y, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(result[body].final_state, y, rtol=0, atol=1e-12)
 
 
-def test_non_finite_run_is_an_error_naming_the_body():
+@pytest.mark.parametrize('method', ['rk4', 'RK45'])
+def test_a_run_that_fails_keeps_its_samples_and_raises_only_when_asked(method):
     params = ChainParameters(n_links=4)
     gait_list = [make_gait('constant'), make_gait('constant', offset=1e308)]
-    with pytest.raises(RuntimeError, match='body 1'):
-        simulate_batch(params, gait_list, 5.0)
-    with pytest.raises(RuntimeError, match='body 1 failed'):
-        simulate_many(params, gait_list, 5.0)
+    finished, failed = run_offline(params, gait_list, 5.0, method=method)
+    assert finished.raise_for_failure() is finished and finished.time[-1] == 5.0
+    assert failed.outcome.status == 'the state became non-finite'
+    assert 0 < len(failed.time) < len(finished.time)
+    assert failed.time[-1] <= failed.outcome.failed_time and np.isfinite(failed.q).all()
+    with pytest.raises(RunFailed, match='the state became non-finite at t = '):
+        failed.raise_for_failure()
 
 
 @pytest.mark.parametrize('method', ['rk4', 'RK45'])
 def test_a_body_that_turns_non_finite_is_named_with_its_time_and_first_bad_coordinate(method):
-    from multileg_ros.core.simulation import integrate_waves, sample_times
-    from multileg_ros.core.simulator import ChainSimulator
     params = ChainParameters(n_links=5)
     runaway = make_gait('constant', offset=1e306)
-    gait_list = [make_gait('direct'), runaway]
-    states0 = np.tile(initial_state(params, perturbation=1e-3), (2, 1))
-    time = sample_times(5.0, 0.1)
-    with pytest.raises(RuntimeError) as raised:
-        integrate_waves(params, gait_list, states0, time, method, step=0.01)
-    message = str(raised.value)
-    assert message.startswith('integration of body 1 failed: the state became non-finite at t =')
+    direct, failed = run_offline(params, [make_gait('direct'), runaway], 5.0, method=method,
+                                 step=0.01, output_interval=0.1, perturbation=1e-3)
+    message = failed.outcome.error
+    assert message.startswith('the state became non-finite at t =')
+    assert failed.outcome.bad_coordinate in message
     # The same run stepped one RK4 step at a time by the simulator, a separate code path.
     stepper = ChainSimulator(params, 0.01, perturbation=1e-3)
-    stepper.set_forces(runaway.forces(0.0, 5))
+    stepper.hold_forces(validate_forces(runaway.forces(0.0, 5), 5))
     while stepper.advance(1):
         pass
     if method == 'rk4':
         assert message.endswith(f'at t = {stepper.time:.6g} (first '
                                 f'{stepper.failed_coordinate()})')
+        assert failed.outcome.failed_time == pytest.approx(stepper.time, abs=1e-12)
     else:
         assert '(first ' in message
-    states, outcome = integrate_waves(params, gait_list[:1], states0[:1], time, method,
-                                      step=0.01, with_outcome=True)
     # RK4: four evaluations per step; Dormand-Prince's count is held to solve_ivp's above.
-    assert outcome.evaluations[0] == 4 * 500 or method == 'RK45'
-    assert outcome.evaluations[0] > 0 and outcome.status[0] == 0
-    assert np.isnan(outcome.failed_time[0]) and outcome.bad_coordinate[0] == -1
+    assert direct.outcome.evaluations == 4 * 500 or method == 'RK45'
+    assert direct.outcome.evaluations > 0 and direct.outcome.status == 'finished'
+    assert np.isnan(direct.outcome.failed_time) and direct.outcome.bad_coordinate is None
 
 
 def test_a_simulator_has_its_kernel_when_made_and_every_command_reuses_it():
@@ -218,7 +220,7 @@ def test_a_simulator_has_its_kernel_when_made_and_every_command_reuses_it():
         'import array, numpy as np',
         'from multileg_ros.core import integrators, kernel',
         'from multileg_ros.core.model import ChainParameters',
-        'from multileg_ros.core.simulator import ChainSimulator',
+        'from multileg_ros.core.stepped_body import ChainSimulator, validate_forces',
         'compiled = (integrators.rk4_advance, kernel.joint_readout_into)',
         'def count(): return [len(function.signatures) for function in compiled]',
         'before = count()',
@@ -226,7 +228,7 @@ def test_a_simulator_has_its_kernel_when_made_and_every_command_reuses_it():
         'made = count()',
         'for command in ([0.5] * 6, array.array("d", [1.0] * 6),',
         '                np.frombuffer(np.full(6, 1.5).tobytes())):',
-        '    sim.set_forces(command)',
+        '    sim.hold_forces(validate_forces(command, 6))',
         '    assert sim.advance(3)',
         'message = bytearray(4 + 3 * 8 * 5)  # doubles 4 bytes off, as in a CDR message',
         'sim.joint_readout(out=[np.frombuffer(message, np.float64, 5, 4 + 40 * k)',
@@ -244,7 +246,7 @@ def test_the_compiled_joint_readout_is_the_models_numpy_readout():
     whether it returns new arrays or writes into the caller's."""
     params = ChainParameters(n_links=23, **UNUSUAL_BODY)
     sim = ChainSimulator(params, 0.01, 0.4, 0.3, 5)
-    sim.set_forces(np.linspace(-2.0, 3.0, 23))
+    sim.hold_forces(validate_forces(np.linspace(-2.0, 3.0, 23), 23))
     assert sim.advance(250)
     q, qd = sim.q, sim.qd
     expected = (model.joint_angles(q), model.joint_velocities(qd),

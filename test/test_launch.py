@@ -172,33 +172,40 @@ def test_shared_arguments_reach_both_nodes(launch):
                                                           'bag_recorder'}
 
 
-@pytest.mark.parametrize('real_time_factor, lock_step, use_sim_time, lock_step_run, on_clock', [
-    (1.0, 'false', 'false', False, False),
-    (5.0, 'false', 'false', False, True),
-    (0.5, 'false', 'false', False, True),
-    (0.0, 'false', 'false', True, True),
-    (1.0, 'true', 'false', True, True),
-    (1.0, 'false', 'true', False, True),
-])
-def test_the_gait_follows_simulated_time_whenever_sim_node_owns_it(
-        launch, real_time_factor, lock_step, use_sim_time, lock_step_run, on_clock):
-    """sim_node publishes /clock in lock-step and at every real-time factor but 1
-    (sim_node.SimNode.owns_time); then the gait and the recorder must run on it, or the
-    wave's period in simulated time is scaled by the real-time factor.  As fast as possible
-    is lock-step, where the physics does not depend on the machine's speed."""
-    nodes = launched_nodes(launch, real_time_factor=real_time_factor, lock_step=lock_step,
-                           use_sim_time=use_sim_time, record='true')
-    sim, gait, recorder = nodes['sim_node'], nodes['gait_node'], nodes['bag_recorder']
-    assert sim['real_time_factor'] == real_time_factor
-    assert sim['lock_step'] is gait['lock_step'] is lock_step_run
-    assert gait['use_sim_time'] is recorder['use_sim_time'] is on_clock
-    if use_sim_time == 'false':
-        owns_time = sim['lock_step'] or sim['publish_clock'] or sim['real_time_factor'] != 1.0
-        assert gait['use_sim_time'] is owns_time
+@pytest.mark.parametrize('controller', ['', 'multileg_ros.example_controllers.head_speed:HeadSpeedPI'],
+                         ids=['gait', 'controller'])
+def test_every_combination_follows_the_time_rule_of_the_core(launch, controller):
+    """The launch file decides lock-step and who follows /clock as
+    :func:`multileg_ros.core.time_rule.time_roles` does, for every real-time factor (0, 1 and
+    another), lock_step and use_sim_time, with a gait or a controller driving."""
+    from multileg_ros.core.time_rule import time_roles
+    driver = 'controller_node' if controller else 'gait_node'
+    checked = 0
+    for real_time_factor in (0.0, 1.0, 5.0, 0.5):
+        for lock_step in ('false', 'true'):
+            for use_sim_time in ('false', 'true'):
+                nodes = launched_nodes(launch, real_time_factor=real_time_factor,
+                                       lock_step=lock_step, use_sim_time=use_sim_time,
+                                       record='true', controller=controller)
+                roles = time_roles(real_time_factor, truthy(lock_step), truthy(use_sim_time))
+                sim = nodes['sim_node']
+                case = (real_time_factor, lock_step, use_sim_time)
+                assert sim['lock_step'] is nodes[driver]['lock_step'] is roles.lock_step, case
+                assert sim['use_sim_time'] is roles.sim_follows_clock, case
+                assert (nodes[driver]['use_sim_time'] is nodes['bag_recorder']['use_sim_time']
+                        is roles.others_follow_clock), case
+                # sim_node's own reading of its parameters publishes /clock where the rule
+                # says it does.
+                assert time_roles(sim['real_time_factor'], sim['lock_step'],
+                                  publish_clock=sim['publish_clock'],
+                                  driven=False).sim_publishes_clock \
+                    is roles.sim_publishes_clock, case
+                checked += 1
+    assert checked == 16
 
 
 def test_a_controller_runs_in_place_of_the_gait(launch):
-    spec = 'multileg_ros.controllers.head_speed:HeadSpeedPI'
+    spec = 'multileg_ros.example_controllers.head_speed:HeadSpeedPI'
     nodes = launched_nodes(launch, controller=spec, lock_step='true', record='true')
     assert set(nodes) == {'sim_node', 'controller_node', 'bag_recorder'}
     controller = nodes['controller_node']

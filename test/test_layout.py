@@ -2,6 +2,8 @@
 
 import ast
 from pathlib import Path
+import subprocess
+import sys
 
 import pytest
 
@@ -100,7 +102,7 @@ def test_bag_reading_imports_no_ros_package():
 
 
 def test_sim_node_steps_the_body_only_through_the_run_schedule():
-    """The schedule of a run lives in core/stepping.py: sim_node neither advances the
+    """The schedule of a run lives in core/run_schedule.py: sim_node neither advances the
     simulator itself nor keeps the schedule's state."""
     tree = ast.parse((PACKAGE / 'ros' / 'sim_node.py').read_text())
     calls = {node.func.attr for node in ast.walk(tree)
@@ -112,10 +114,55 @@ def test_sim_node_steps_the_body_only_through_the_run_schedule():
                            'awaited_step', 'next_progress', 'duration_steps', 'paused'}
 
 
-def test_moved_modules_only_hand_on_the_new_ones():
-    """core/stability.py defines nothing: it imports the modules that replaced it."""
-    tree = ast.parse((PACKAGE / 'core' / 'stability.py').read_text())
-    assert not [node for node in tree.body
-                if isinstance(node, (ast.FunctionDef, ast.ClassDef))]
-    assert top_level_imports(PACKAGE / 'core' / 'stability.py') >= {
-        'multileg_ros.core.critical', 'multileg_ros.core.continuation'}
+# The modules that moved: each only hands on its new home (until the 0.2.0 release).
+MOVED = {'simulation': {'multileg_ros.core.offline', 'multileg_ros.core.states'},
+         'simulator': {'multileg_ros.core.stepped_body'},
+         'runs': {'multileg_ros.core.results'},
+         'stepping': {'multileg_ros.core.run_schedule'},
+         'closed_loop': {'multileg_ros.core.floquet'},
+         'animation': {'multileg_ros.animation'},
+         'stability': {'multileg_ros.core.critical', 'multileg_ros.core.continuation'}}
+# What the core may load when it is imported: numpy, scipy, numba (with its llvmlite) and the
+# standard library; matplotlib only inside the plotting functions.
+CORE_MAY_IMPORT = {'numpy', 'scipy', 'numba', 'llvmlite', 'multileg_ros'}
+
+
+@pytest.mark.parametrize('name', sorted(MOVED))
+def test_a_moved_module_hands_on_its_new_home_with_a_warning(name):
+    path = PACKAGE / 'core' / f'{name}.py'
+    tree = ast.parse(path.read_text())
+    assert not [node for node in tree.body if isinstance(node, (ast.FunctionDef, ast.ClassDef))]
+    assert top_level_imports(path) >= MOVED[name]
+    assert 'DeprecationWarning' in path.read_text()
+
+
+def test_the_core_loads_numpy_scipy_numba_and_the_standard_library_only():
+    """Every module of the core (the moved ones' old paths aside) names only numpy, scipy,
+    numba and the standard library at its top; imported in an interpreter that has loaded
+    numpy, scipy and numba (and compiled with numba), it loads nothing more but itself.
+    matplotlib stays out until a figure is drawn."""
+    for path in (PACKAGE / 'core').glob('*.py'):
+        if path.stem in MOVED:
+            continue
+        for target in top_level_imports(path):
+            root = target.split('.')[0]
+            assert root in CORE_MAY_IMPORT or root in sys.stdlib_module_names, (path.name,
+                                                                                  target)
+            assert root != 'multileg_ros' or target.startswith('multileg_ros.core'), (
+                path.name, target)
+    code = ('import importlib, pkgutil, sys\n'
+            'import numpy, scipy.integrate, scipy.linalg, scipy.optimize, numba\n'
+            'numba.njit(lambda x: x + 1)(1)\n'
+            'before = {m.split(".")[0] for m in sys.modules}\n'
+            'import multileg_ros.core\n'
+            f'moved = {set(MOVED)!r}\n'
+            'names = [i.name for i in pkgutil.iter_modules(multileg_ros.core.__path__)\n'
+            '         if i.name not in moved]\n'
+            'for name in names:\n'
+            '    importlib.import_module("multileg_ros.core." + name)\n'
+            'print(len(names), *sorted({m.split(".")[0] for m in sys.modules} - before\n'
+            '                          - set(sys.stdlib_module_names)))\n')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert int(out[0]) >= 20
+    assert out[1:] == ['multileg_ros'], out[1:]

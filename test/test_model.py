@@ -9,7 +9,8 @@ from multileg_ros.core import model
 from multileg_ros.core.dense import accelerations_dense
 from multileg_ros.core.gaits import WaveGait, make_gait
 from multileg_ros.core.model import ChainParameters
-from multileg_ros.core.simulation import initial_state, simulate, split_state
+from multileg_ros.core.offline import run as run_offline
+from multileg_ros.core.states import initial_state, split_state
 
 pytestmark = pytest.mark.quick
 
@@ -76,8 +77,8 @@ def mechanical_energy(result):
 def test_unforced_energy_never_increases():
     params = ChainParameters()
     state0 = bent_state(params, np.random.default_rng(3))
-    result = simulate(params, WaveGait(0.0, 0.0), 30.0, rtol=1e-10, atol=1e-12,
-                      output_interval=0.01, state0=state0)
+    result = run_offline(params, WaveGait(0.0, 0.0), 30.0, rtol=1e-10, atol=1e-12,
+                         output_interval=0.01, state0=state0)
     energy = mechanical_energy(result)
     assert energy[-1] < 0.01 * energy[0]
     assert np.max(np.diff(energy)) <= 1e-9 * energy[0]
@@ -89,8 +90,8 @@ def test_energy_conserved_without_dissipation(stiffness):
                              drag_along=0.0, drag_across=0.0)
     state0 = bent_state(params, np.random.default_rng(4))
     rtol = 1e-9
-    result = simulate(params, WaveGait(0.0, 0.0), 20.0, rtol=rtol, atol=1e-12,
-                      state0=state0)
+    result = run_offline(params, WaveGait(0.0, 0.0), 20.0, rtol=rtol, atol=1e-12,
+                         state0=state0)
     energy = mechanical_energy(result)
     assert energy[0] > 0.1
     assert np.max(np.abs(energy - energy[0])) < 1e3 * rtol * energy[0]
@@ -99,8 +100,8 @@ def test_energy_conserved_without_dissipation(stiffness):
 def test_energy_balance_of_forced_run():
     """Work of the forces minus dissipation equals the change of kinetic + spring energy."""
     params = ChainParameters()
-    result = simulate(params, make_gait('direct'), 40.0, rtol=1e-10, atol=1e-12,
-                      output_interval=0.002, perturbation=0.05, seed=2)
+    result = run_offline(params, make_gait('direct'), 40.0, rtol=1e-10, atol=1e-12,
+                         output_interval=0.002, perturbation=0.05, seed=2)
     powers = model.power_balance(result.q, result.qd, result.forces, params)
     net_power = powers['forcing'] - powers['drag'] - powers['damper']
     work = trapezoid(net_power, result.time)
@@ -112,8 +113,8 @@ def test_energy_balance_of_forced_run():
 
 def test_straight_body_walks_straight_at_f_over_cx():
     params = ChainParameters()
-    result = simulate(params, make_gait('constant'), 60.0, rtol=1e-10, atol=1e-12,
-                      perturbation=0.0)
+    result = run_offline(params, make_gait('constant'), 60.0, rtol=1e-10, atol=1e-12,
+                         perturbation=0.0)
     assert np.max(np.abs(result.joint_angles)) <= 1e-12
     np.testing.assert_allclose(result.q[:, 2:], 0.01, rtol=0, atol=1e-12)
     expected_speed = 1.1 / params.drag_along
@@ -135,8 +136,8 @@ def test_joint_history_invariant_under_planar_motion(shift, rotation):
     q_moved[2:] += rotation
     assert np.all(qd0 == 0.0)
     gait = make_gait('direct')
-    reference = simulate(params, gait, 30.0, method='rk4', state0=state0)
-    transformed = simulate(params, gait, 30.0, method='rk4', state0=moved)
+    reference = run_offline(params, gait, 30.0, method='rk4', state0=state0)
+    transformed = run_offline(params, gait, 30.0, method='rk4', state0=moved)
     np.testing.assert_allclose(transformed.joint_angles, reference.joint_angles, rtol=0,
                                atol=1e-10)
     np.testing.assert_allclose(transformed.head_speed, reference.head_speed, rtol=0,
@@ -146,8 +147,8 @@ def test_joint_history_invariant_under_planar_motion(shift, rotation):
 def test_rk4_agrees_with_adaptive_at_t50():
     params = ChainParameters()
     gait = make_gait('direct')
-    fixed = simulate(params, gait, 50.0, method='rk4', step=0.01, perturbation=1e-3, seed=1)
-    adaptive = simulate(params, gait, 50.0, rtol=1e-11, atol=1e-13, perturbation=1e-3, seed=1)
+    fixed = run_offline(params, gait, 50.0, method='rk4', step=0.01, perturbation=1e-3, seed=1)
+    adaptive = run_offline(params, gait, 50.0, rtol=1e-11, atol=1e-13, perturbation=1e-3, seed=1)
     assert np.max(np.abs(fixed.joint_angles[-1])) > 1e-4
     np.testing.assert_allclose(fixed.joint_angles[-1], adaptive.joint_angles[-1], rtol=0,
                                atol=1e-6)
@@ -156,6 +157,6 @@ def test_rk4_agrees_with_adaptive_at_t50():
 def test_rk4_hold_matches_continuous_when_forces_are_constant():
     params = ChainParameters(n_links=4)
     gait = make_gait('constant')
-    held = simulate(params, gait, 5.0, method='rk4', perturbation=1e-2, hold_interval=0.01)
-    continuous = simulate(params, gait, 5.0, method='rk4', perturbation=1e-2)
+    held = run_offline(params, gait, 5.0, method='rk4', perturbation=1e-2, hold_interval=0.01)
+    continuous = run_offline(params, gait, 5.0, method='rk4', perturbation=1e-2)
     np.testing.assert_array_equal(held.q, continuous.q)

@@ -251,11 +251,11 @@ def test_a_controller_sees_offline_what_the_node_reads_from_the_messages():
     messages are the same numbers, bit for bit: the two runs are one run."""
     from multileg_ros.core.controllers import observe
     from multileg_ros.core.model import ChainParameters
-    from multileg_ros.core.simulator import ChainSimulator
+    from multileg_ros.core.stepped_body import ChainSimulator, validate_forces
     from multileg_ros.ros.urdf import joint_names
     params = ChainParameters()
     sim = ChainSimulator(params, 0.01, 0.3, 0.2, 1)
-    sim.set_forces(np.linspace(-1.0, 2.0, 10))
+    sim.hold_forces(validate_forces(np.linspace(-1.0, 2.0, 10), sim.params.n_links))
     sim.advance(137)
     stamp = sim.time_ns
     joints = conversions.joint_state_msg(stamp, joint_names(10), *sim.joint_readout())
@@ -280,11 +280,11 @@ def test_a_serialized_message_written_in_place_holds_each_publish_its_own_values
     from geometry_msgs.msg import PoseStamped, TwistStamped
     from sensor_msgs.msg import JointState
     from multileg_ros.core.model import ChainParameters
-    from multileg_ros.core.simulator import ChainSimulator
+    from multileg_ros.core.stepped_body import ChainSimulator, validate_forces
     from multileg_ros.ros.urdf import joint_names
     names = joint_names(12)
     sim = ChainSimulator(ChainParameters(n_links=12), 0.01, 0.3, 0.2, 4)
-    sim.set_forces(np.ones(12))
+    sim.hold_forces(validate_forces(np.ones(12), sim.params.n_links))
     joint_bytes = conversions.joint_state_serializer(names)
     fields = joint_bytes.fields()
     pose_bytes = conversions.head_pose_serializer()

@@ -16,7 +16,7 @@ from std_srvs.srv import SetBool, Trigger
 from multileg_ros.ros import conversions
 from multileg_ros.core.gaits import make_gait
 from multileg_ros.core.model import ChainParameters
-from multileg_ros.core.simulation import simulate
+from multileg_ros.core.offline import run as run_offline
 from helpers import Output, start_console_script, stop
 
 pytestmark = pytest.mark.nodes
@@ -82,8 +82,8 @@ def test_lock_step_matches_offline_zero_order_hold(participant, domain_id):
         sim_status, sim_log = stop(sim)
         gait_status, gait_log = stop(gait)
     assert (sim_status, gait_status) == (0, 0), sim_log + gait_log
-    offline = simulate(ChainParameters(), make_gait('direct'), 50.0, method='rk4', step=0.01,
-                       hold_interval=0.01, output_interval=0.01, perturbation=1e-9, seed=0)
+    offline = run_offline(ChainParameters(), make_gait('direct'), 50.0, method='rk4', step=0.01,
+                          hold_interval=0.01, output_interval=0.01, perturbation=1e-9, seed=0)
     stamps = np.array([conversions.time_ns_of(m.header.stamp) for m in joints])
     # Every step from the first one after the subscription matched, none twice.
     assert stamps[0] <= 10 ** 7 and stamps[-1] == 50 * 10 ** 9
@@ -118,8 +118,8 @@ def test_walk_runs_both_nodes_in_one_process_like_two(participant, domain_id, tm
     assert 'gait_node' in log and 'reached duration 20 s' in log
     stamps = np.array([conversions.time_ns_of(m.header.stamp) for m in joints])
     np.testing.assert_array_equal(stamps, np.arange(2001) * 10 ** 7)
-    offline = simulate(ChainParameters(), make_gait('direct'), 20.0, method='rk4', step=0.01,
-                       hold_interval=0.01, output_interval=0.01, perturbation=1e-9, seed=0)
+    offline = run_offline(ChainParameters(), make_gait('direct'), 20.0, method='rk4', step=0.01,
+                          hold_interval=0.01, output_interval=0.01, perturbation=1e-9, seed=0)
     np.testing.assert_allclose(np.array([m.position for m in joints]), offline.joint_angles,
                                rtol=0, atol=1e-9)
 

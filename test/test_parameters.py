@@ -8,7 +8,8 @@ import pytest
 
 from multileg_ros.core.gaits import GAIT_NAMES, WaveGait, make_gait
 from multileg_ros.core.model import ChainParameters
-from multileg_ros.core.simulation import initial_state, simulate
+from multileg_ros.core.offline import run as run_offline
+from multileg_ros.core.states import initial_state
 
 pytestmark = pytest.mark.quick
 
@@ -83,7 +84,7 @@ def test_perturbation_is_seeded_and_on_joint_angles():
                                            'output_interval')])
 def test_simulate_refuses_bad_settings(kwargs, word):
     with pytest.raises(ValueError, match=word):
-        simulate(ChainParameters(n_links=3), make_gait('constant'), **kwargs)
+        run_offline(ChainParameters(n_links=3), make_gait('constant'), **kwargs)
 
 
 def test_core_does_not_import_rclpy():

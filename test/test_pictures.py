@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from multileg_ros.core import animation
+from multileg_ros import animation
 from multileg_ros.core.gaits import make_gait
 from multileg_ros.core.model import ChainParameters
-from multileg_ros.core.simulation import simulate
+from multileg_ros.core.offline import run as run_offline
 from multileg_ros.ros.bags import read_run
 from helpers import gait_recording, multileg, read_bag
 
@@ -85,8 +85,8 @@ def test_each_drawn_frame_is_the_recorded_body(recorded, tmp_path):
 
 @pytest.mark.quick
 def test_the_fixed_frame_holds_the_whole_window():
-    run = simulate(ChainParameters(), make_gait('direct'), 30.0, method='rk4',
-                   output_interval=0.1)
+    run = run_offline(ChainParameters(), make_gait('direct'), 30.0, method='rk4',
+                      output_interval=0.1)
     frames = animation.BodyAnimation(run, fps=2, follow=False, size=(320, 240))
     views = {frames.frame(index).view for index in range(len(frames))}
     assert len(views) == 1
@@ -147,7 +147,7 @@ def test_without_ffmpeg_the_command_says_what_to_install(monkeypatch, tmp_path, 
 @pytest.mark.quick
 def test_the_demo_snapshots_show_the_onset_or_an_early_time():
     from multileg_ros.cli.pictures import snapshot_times
-    run = simulate(ChainParameters(), make_gait('constant'), 50.0, method='rk4',
-                   output_interval=0.5)
+    run = run_offline(ChainParameters(), make_gait('constant'), 50.0, method='rk4',
+                      output_interval=0.5)
     assert snapshot_times(run, 31.5) == [31.5, 50.0]
     assert snapshot_times(run, None) == [5.0, 50.0]

@@ -5,7 +5,6 @@ import re
 
 import pytest
 
-pytestmark = pytest.mark.quick
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -16,10 +15,12 @@ def readme_commands(page='README.md'):
     return [line.strip() for line in section.splitlines() if line.startswith('    ')]
 
 
+@pytest.mark.quick
 def test_the_installation_page_gives_the_readmes_two_commands():
     assert readme_commands('docs/install.md') == readme_commands()
 
 
+@pytest.mark.quick
 def test_ci_runs_the_readme_set_up_and_test_command():
     setup, tests = readme_commands()
     ci = (REPO / '.ci' / 'run').read_text()
@@ -30,6 +31,7 @@ def test_ci_runs_the_readme_set_up_and_test_command():
     assert setup.endswith('multileg demo --out results')
 
 
+@pytest.mark.slow
 def test_the_readmes_controller_runs_offline_and_is_the_docs(tmp_path):
     from helpers import multileg
     text = (REPO / 'README.md').read_text()

@@ -1,6 +1,6 @@
 """The wave's period in simulated time is the gait's at every real-time factor.
 
-sim_node and gait_node are started as ``multileg run`` starts them (``cli.ros.sim_and_gait``),
+sim_node and gait_node are started as ``multileg run`` starts them (``cli.run.sim_and_gait``),
 with a recorder that sim_node waits for; the period is measured from the recorded
 applied_forces, on the simulator's stamps.
 """
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from multileg_ros.cli import processes
-from multileg_ros.cli.ros import sim_and_gait
+from multileg_ros.cli.run import sim_and_gait
 from multileg_ros.core.gaits import PAPER_OFFSET, PAPER_PERIOD
 from multileg_ros.ros.bags import read_run
 

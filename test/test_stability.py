@@ -11,7 +11,7 @@ import warnings
 
 from multileg_ros.core import continuation, critical, floquet, sweep
 from multileg_ros.core.critical import critical_value, leading_floquet
-from multileg_ros.core.simulation import simulate
+from multileg_ros.core.offline import run as run_offline
 from multileg_ros.core.study_parameters import canonical, parse_axis, study_point
 from helpers import multileg
 
@@ -93,7 +93,7 @@ def test_continuation_agrees_with_plain_long_runs(constant_branch):
     for index in (0, 3, 5):
         k = constant_branch.values[index]
         body, gait = study_point('constant', {'spring_stiffness': k})
-        run = simulate(body, gait, 1500.0, method='rk4', perturbation=1e-3, output_interval=0.1)
+        run = run_offline(body, gait, 1500.0, method='rk4', perturbation=1e-3, output_interval=0.1)
         late = run.time >= 1200.0
         plain = float(np.max(np.abs(run.joint_angles[late])))
         assert constant_branch.amplitude_up[index] == pytest.approx(plain, rel=0.01), k
@@ -202,16 +202,18 @@ PAPER_WINDOW = (-0.48208579, -0.34461686)
 NARROW_K = 0.993
 
 
-@pytest.mark.quick
-@pytest.mark.parametrize('bracket', [['--bracket', '-0.45,-0.30'], ['--bracket=-0.45,-0.30'],
-                                     ['--bracket', '-0.30,-0.45']])
+# One spelling in the quick tier, the others with the slow (each runs the root finder).
+@pytest.mark.parametrize('bracket', [
+    pytest.param(['--bracket', '-0.45,-0.30'], marks=pytest.mark.quick),
+    pytest.param(['--bracket=-0.45,-0.30'], marks=pytest.mark.slow),
+    pytest.param(['--bracket', '-0.30,-0.45'], marks=pytest.mark.slow)])
 def test_a_negative_bracket_is_read_in_every_spelling(bracket):
     result = multileg('critical', '--gait', 'retrograde', '--param', 'phase_lag', *bracket)
     assert result.returncode == 0, result.stderr
     assert f'phase_lag = {PAPER_WINDOW[1]:.8g}' in result.stdout
 
 
-@pytest.mark.quick
+@pytest.mark.slow
 def test_option_values_may_start_with_a_minus_sign_in_every_command(tmp_path):
     result = multileg('sweep', '--axis', 'phase_lag=-0.7,-0.6', '--t-end', '6', '--out',
                       tmp_path / 'sweep', '--set', 'offset=1.1', '--gait', 'retrograde')

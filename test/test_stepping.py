@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from multileg_ros.core.model import ChainParameters
-from multileg_ros.core.simulator import ChainSimulator
-from multileg_ros.core.stepping import Event, LOCK_STEP_RETRY_WALL, RunSchedule, steps_per
+from multileg_ros.core.stepped_body import ChainSimulator, validate_forces
+from multileg_ros.core.run_schedule import Event, LOCK_STEP_RETRY_WALL, RunSchedule, steps_per
 
 pytestmark = pytest.mark.quick
 
@@ -31,7 +31,7 @@ def reference_run(sim, n_steps, publish_every, marker_every, duration_steps, tim
     publish, marker and end instants.  Returns ``{step_index: events}`` and the states at
     the publish instants."""
     events, states = {}, {}
-    sim.set_forces(forces)
+    sim.hold_forces(validate_forces(forces, sim.params.n_links))
     last_command = 0
     timed_out = False
     for _ in range(n_steps):
@@ -190,3 +190,23 @@ def test_a_timeout_changed_mid_run_moves_the_next_timeout_and_a_command_resumes(
     timed_out = [due.step_index for due in schedule.steps(50)
                  if Event.FORCES_TIMED_OUT in due]
     assert timed_out == [60 + 21] and sim.step_index == 110
+
+
+def test_the_time_rule():
+    """A driven run at real-time factor 0 is lock-step; sim_node alone at 0 runs as fast as
+    possible; sim_node owns time in lock-step and at every factor but 1 (or when asked), and
+    then the other nodes follow /clock."""
+    from multileg_ros.core.time_rule import time_roles
+    assert time_roles(0.0) == time_roles(1.0, lock_step=True) == time_roles(
+        0.0, lock_step=True) == time_roles(0.0, driven=False, lock_step=True)
+    assert time_roles(0.0).lock_step and time_roles(0.0).sim_publishes_clock
+    alone = time_roles(0.0, driven=False)
+    assert not alone.lock_step and alone.sim_publishes_clock and alone.others_follow_clock
+    wall = time_roles(1.0)
+    assert not (wall.lock_step or wall.sim_publishes_clock or wall.others_follow_clock)
+    assert time_roles(1.0, publish_clock=True).others_follow_clock
+    fast = time_roles(5.0)
+    assert not fast.lock_step and fast.sim_publishes_clock and fast.others_follow_clock
+    asked = time_roles(1.0, use_sim_time=True)
+    assert asked.sim_follows_clock and asked.others_follow_clock
+    assert not asked.sim_publishes_clock

@@ -17,11 +17,11 @@ import sys
 import time
 
 from multileg_ros.core import analysis, gaits
+from multileg_ros.core.defaults import DEFAULTS
 from multileg_ros.core.model import ChainParameters
 from multileg_ros.core.study_parameters import parameter_help, parse_assignment, study_point
 
 PROGRAM = 'multileg'
-DEFAULT_PERTURBATION = 1e-9
 
 
 class UsageError(Exception):
@@ -31,10 +31,36 @@ class UsageError(Exception):
 NEGATIVE_VALUE = re.compile(r'^-[0-9.]')
 
 
+class HelpFormatter(argparse.HelpFormatter):
+    """Each option's help ends with its default (options that are off unless given have
+    none)."""
+
+    def _format_action(self, action):
+        if action.help is None and self._shows_default(action):
+            action.help = 'default: %(default)s'
+        return super()._format_action(action)
+
+    def _get_help_string(self, action):
+        text = action.help or ''
+        if '%(default)' in text or not self._shows_default(action):
+            return text
+        return f'{text} (default: %(default)s)'
+
+    @staticmethod
+    def _shows_default(action):
+        return bool(action.option_strings) and not any(
+            action.default is value for value in (None, False, argparse.SUPPRESS))
+
+
 class Parser(argparse.ArgumentParser):
-    """argparse, with errors as :class:`UsageError` and option values that may start with a
-    minus sign: ``--bracket -0.45,-0.30`` reads as ``--bracket=-0.45,-0.30`` (argparse alone
-    takes ``-0.45,-0.30`` for an option, since it is no plain negative number)."""
+    """argparse, with errors as :class:`UsageError`, each option's default in its help, and
+    option values that may start with a minus sign: ``--bracket -0.45,-0.30`` reads as
+    ``--bracket=-0.45,-0.30`` (argparse alone takes ``-0.45,-0.30`` for an option, since it is
+    no plain negative number)."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault('formatter_class', HelpFormatter)
+        super().__init__(*args, **kwargs)
 
     def error(self, message):
         raise UsageError(message)
@@ -126,7 +152,7 @@ def add_controller_arguments(parser):
     group.add_argument('--form', choices=('auto', 'python', 'compiled'), default='auto',
                        help="auto: a single run calls the controller's Python method, a sweep "
                             'its compiled form where it has one')
-    group.add_argument('--max-force', type=positive_float, default=2000.0,
+    group.add_argument('--max-force', type=positive_float, default=DEFAULTS.max_force,
                        help="largest force a command may hold (sim_node's max_force)")
 
 
@@ -151,20 +177,26 @@ def parse_settings(texts):
 def add_run_arguments(parser):
     """Integration and initial-state options."""
     group = parser.add_argument_group('integration')
-    group.add_argument('--t-end', type=positive_float, default=600.0)
+    group.add_argument('--t-end', type=positive_float, default=DEFAULTS.t_end)
     group.add_argument('--method', choices=('RK45', 'rk4'), default='RK45',
-                       help='adaptive Dormand-Prince (ode45) or fixed-step RK4')
-    group.add_argument('--rtol', type=positive_float, default=1e-3)
-    group.add_argument('--atol', type=positive_float, default=1e-6)
-    group.add_argument('--step', type=positive_float, default=0.01, help='rk4 step')
-    group.add_argument('--output-interval', type=positive_float, default=0.05)
-    group.add_argument('--perturbation', type=non_negative_float,
-                       default=DEFAULT_PERTURBATION,
-                       help='std. dev. [rad] of the seeded joint-angle perturbation '
-                            f'(default {DEFAULT_PERTURBATION:g}; 0: the exact straight start)')
+                       help='adaptive Dormand-Prince (ode45) or fixed-step RK4 (a controller '
+                            'always runs RK4 at --step)')
+    group.add_argument('--rtol', type=positive_float, default=DEFAULTS.rtol)
+    group.add_argument('--atol', type=positive_float, default=DEFAULTS.atol)
+    group.add_argument('--step', type=positive_float, default=DEFAULTS.step, help='RK4 step')
+    group.add_argument('--output-interval', type=positive_float,
+                       default=DEFAULTS.output_interval)
+    add_perturbation_argument(group, DEFAULTS.command_perturbation)
     group.add_argument('--seed', type=SEED, default=0)
     group.add_argument('--threshold', type=positive_float,
                        default=analysis.DEFAULT_ONSET_THRESHOLD, help='onset threshold [rad]')
+
+
+def add_perturbation_argument(parser, default, what='std. dev. [rad] of the seeded '
+                              'joint-angle perturbation'):
+    """``--perturbation`` with ``default`` (a field of ``DEFAULTS``)."""
+    parser.add_argument('--perturbation', type=non_negative_float, default=default,
+                        help=f'{what} (0: the exact straight start)')
 
 
 def model_from_args(args):
@@ -192,7 +224,8 @@ def controller_and_body(args):
     """The controller of ``--controller`` and the body of the model options, with the
     ``--set`` values: a controller parameter's name sets it, any other names a body
     parameter (in the study vocabulary)."""
-    from multileg_ros.core.controllers import controller_class, resolve_parameter
+    from multileg_ros.controller_loader import controller_class
+    from multileg_ros.core.study_parameters import resolve_parameter
     try:
         chosen = controller_class(args.controller)
         controller_values, body_values = {}, {}

@@ -9,15 +9,15 @@ import threading
 import time
 
 from multileg_ros.cli import processes
-from multileg_ros.cli.bags import add_analysis_options, metrics_of_bags, save_run_figures
-from multileg_ros.cli.common import (DOMAIN_ID, non_negative_float, positive_float,
+from multileg_ros.cli.analyze import add_analysis_options, metrics_of_bags, save_run_figures
+from multileg_ros.cli.common import (add_perturbation_argument, DOMAIN_ID, positive_float,
                                      prepare_out_dir, print_metrics_table, report_claims, SEED,
                                      UsageError, whole_number, write_json)
 from multileg_ros.cli.pictures import save_demo_pictures
-from multileg_ros.cli.ros import sim_and_gait
+from multileg_ros.cli.run import sim_and_gait
 from multileg_ros.core import gaits
-
-DEMO_STEP = 0.01
+from multileg_ros.core.defaults import DEFAULTS
+from multileg_ros.core.time_rule import time_roles
 
 
 class _GaitRun:
@@ -35,15 +35,18 @@ class _GaitRun:
         args = self.args
         env = processes.ros_environment(self.domain_id)
         with open(self.log_path, 'w') as log:
+            # As fast as possible with a gait: lock-step, the recorder on simulated time.
             recorder = processes.NodeProcess(
                 'multileg_ros.ros.bag_recorder',
-                {'output': str(self.bag), 'label': self.gait, 'use_sim_time': True},
+                {'output': str(self.bag), 'label': self.gait,
+                 'use_sim_time': time_roles(0.0).others_follow_clock},
                 env=env, stdout=log, stderr=subprocess.STDOUT)
             steps = args.steps_per_command
             nodes = sim_and_gait(
                 self.gait, args.t_end, 0.0, True, args.n_links, args.perturbation,
-                extra_sim_parameters={'integration_step': DEMO_STEP, 'steps_per_command': steps,
-                                      'publish_rate': 1.0 / (steps * DEMO_STEP),
+                extra_sim_parameters={'integration_step': DEFAULTS.step,
+                                      'steps_per_command': steps,
+                                      'publish_rate': 1.0 / (steps * DEFAULTS.step),
                                       'wait_for_subscribers': 1, 'seed': args.seed},
                 one_process=args.one_process, env=env, stdout=subprocess.PIPE,
                 stderr=subprocess.STDOUT)
@@ -123,12 +126,12 @@ def register(commands):
     demo = commands.add_parser('demo', help='record the three gaits from ROS nodes and '
                                             'reproduce the paper from the bags')
     demo.add_argument('--out', required=True, help='output directory')
-    demo.add_argument('--t-end', type=positive_float, default=600.0)
-    demo.add_argument('--perturbation', type=non_negative_float, default=1e-9)
+    demo.add_argument('--t-end', type=positive_float, default=DEFAULTS.t_end)
+    add_perturbation_argument(demo, DEFAULTS.command_perturbation)
     demo.add_argument('--seed', type=SEED, default=0)
     demo.add_argument('--n-links', type=whole_number(2), default=10)
     demo.add_argument('--steps-per-command', type=whole_number(1), default=5,
-                      help=f'integration steps of {DEMO_STEP} per gait command')
+                      help=f'integration steps of {DEFAULTS.step} per gait command')
     demo.add_argument('--one-process', action='store_true',
                       help='sim_node and gait_node of each gait in one process (walk)')
     demo.add_argument('--jobs', type=int, choices=(1, 2, 3), default=2,

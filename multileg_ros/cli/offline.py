@@ -12,17 +12,31 @@ from multileg_ros.cli.common import (add_controller_arguments, add_gait_argument
 from multileg_ros.core import analysis, gaits
 
 
-def simulate_from_args(params, gait, args):
-    """One run of ``gait`` with the integration options of ``args``, timed on stderr."""
-    from multileg_ros.core.simulation import simulate
+def run_from_args(params, drive, args):
+    """One offline run of ``drive`` (a gait, a controller, or a list of gaits run together)
+    with the integration options of ``args``, timed on stderr; ``UsageError`` naming what
+    went wrong, except a controller's error, which the result carries."""
+    from multileg_ros.core.controllers import Controller
+    from multileg_ros.core.offline import run
+    label = ', '.join(d.name for d in drive) if isinstance(drive, list) else drive.name
+    controller = isinstance(drive, Controller)
+    if controller:
+        options = {'max_force': args.max_force, 'compiled': args.form == 'compiled'}
+        if options['compiled'] and drive.compiled_command is None:
+            raise UsageError(f'{drive.name} has no compiled form; use --form python')
+    else:
+        options = {'method': args.method, 'rtol': args.rtol, 'atol': args.atol,
+                   'output_interval': args.output_interval}
     try:
-        with timed(gait.name):
-            return simulate(params, gait, args.t_end, method=args.method, rtol=args.rtol,
-                            atol=args.atol, step=args.step,
-                            output_interval=args.output_interval,
-                            perturbation=args.perturbation, seed=args.seed)
-    except (RuntimeError, ValueError) as error:
+        with timed(label):
+            result = run(params, drive, args.t_end, step=args.step,
+                         perturbation=args.perturbation, seed=args.seed, **options)
+    except ValueError as error:
         raise UsageError(str(error)) from None
+    for body in result if isinstance(result, list) else [result]:
+        if body.outcome.error is not None and not controller:
+            raise UsageError(f'{body.gait_name}: {body.outcome.error}')
+    return result
 
 
 def cmd_reproduce(args):
@@ -30,40 +44,14 @@ def cmd_reproduce(args):
     params = points[0][0]
     gait_list = [gait for _, gait in points]
     out_dir = prepare_out_dir(args.out)
-    if args.method == 'RK45':
-        from multileg_ros.core.simulation import simulate_many
-        # The three bodies together, each with its own adaptive step.
-        try:
-            with timed(', '.join(gaits.GAIT_NAMES)):
-                results = simulate_many(params, gait_list, args.t_end, args.rtol, args.atol,
-                                        args.output_interval, perturbation=args.perturbation,
-                                        seed=args.seed)
-        except (RuntimeError, ValueError) as error:
-            raise UsageError(str(error)) from None
-    else:
-        results = [simulate_from_args(params, gait, args) for gait in gait_list]
+    # The three bodies together (by RK45 each with its own adaptive step).
+    results = run_from_args(params, gait_list, args)
     metrics = {result.gait_name: analysis.result_metrics(result, args.threshold)
                for result in results}
     _write_outputs(out_dir, results, metrics, args.format)
     print_metrics_table(metrics)
     report_claims(metrics)
     return 0
-
-
-def run_controller_from_args(args, controller, params):
-    """The closed-loop run of ``controller`` on ``params`` with the integration options of
-    ``args`` (RK4 at ``--step``), timed on stderr: a ``ClosedLoopRun``."""
-    from multileg_ros.core.controllers import run_controller
-    form = args.form == 'compiled'
-    if form and controller.compiled_command is None:
-        raise UsageError(f'{controller.name} has no compiled form; use --form python')
-    try:
-        with timed(controller.name):
-            run = run_controller(params, controller, args.t_end, args.step, args.perturbation,
-                                 args.seed, args.max_force, compiled=form)
-    except ValueError as error:
-        raise UsageError(str(error)) from None
-    return run
 
 
 def _save_trajectory(out_dir, result, params):
@@ -79,26 +67,21 @@ def cmd_simulate(args):
     # Every argument is checked before the output directory is made.
     if args.controller is not None:
         from multileg_ros.core.controllers import steps_per_command
-        controller, params = controller_and_body(args)
+        drive, params = controller_and_body(args)
         try:
-            steps_per_command(controller, args.step)
+            steps_per_command(drive, args.step)
         except ValueError as error:
             raise UsageError(str(error)) from None
     else:
-        params, gait = body_and_gait(args, args.gait)
+        params, drive = body_and_gait(args, args.gait)
     out_dir = prepare_out_dir(args.out)
-    if args.controller is not None:
-        run = run_controller_from_args(args, controller, params)
-        result = run.result
-        if run.error is not None:
-            _save_trajectory(out_dir, result, params)
-            print(f'wrote {out_dir / "trajectory.npz"} (up to t = {result.time[-1]:g})',
-                  file=sys.stderr)
-            raise UsageError(str(run.error))
-        label = result.label
-    else:
-        result = simulate_from_args(params, gait, args)
-        label = args.gait
+    result = run_from_args(params, drive, args)
+    if result.outcome.error is not None:
+        _save_trajectory(out_dir, result, params)
+        print(f'wrote {out_dir / "trajectory.npz"} (up to t = {result.time[-1]:g})',
+              file=sys.stderr)
+        raise UsageError(result.outcome.error)
+    label = result.label if args.controller is not None else args.gait
     metrics = {label: analysis.result_metrics(result, args.threshold)}
     _save_trajectory(out_dir, result, params)
     _write_outputs(out_dir, [result], metrics, args.format)

@@ -5,7 +5,7 @@ import argparse
 from pathlib import Path
 import sys
 
-from multileg_ros.cli.bags import read_bag_run
+from multileg_ros.cli.analyze import read_bag_run
 from multileg_ros.cli.common import (add_gait_arguments, add_model_arguments,
                                      add_run_arguments, add_set_argument, body_and_gait,
                                      finite_float, non_negative_float, positive_float,
@@ -46,9 +46,9 @@ def load_run(args, times=()):
     outside = [t for t in times if t is not None and not 0.0 <= t <= args.t_end]
     if outside:
         raise UsageError(f'time {outside[0]:g} is outside the run (0 ... {args.t_end:g})')
-    from multileg_ros.cli.offline import simulate_from_args
+    from multileg_ros.cli.offline import run_from_args
     params, gait = body_and_gait(args, args.gait)
-    return simulate_from_args(params, gait, args)
+    return run_from_args(params, gait, args)
 
 
 def _output(path, suffixes):
@@ -78,7 +78,7 @@ class _Progress:
 def write_animation(run, out, fps=20.0, start=None, end=None, follow=True, size=(640, 480),
                     trail=20.0, forces='colour', progress=None):
     """Render ``run`` to ``out`` (GIF or MP4); a problem is a :class:`UsageError`."""
-    from multileg_ros.core.animation import BodyAnimation
+    from multileg_ros.animation import BodyAnimation
     try:
         return BodyAnimation(run, fps, start, end, follow, size, trail, forces).save(
             out, progress)
@@ -129,7 +129,7 @@ def save_demo_pictures(runs, metrics, out_dir, image_format='png', fps=20.0):
 def cmd_animate(args):
     out = _output(args.out, ('.gif', '.mp4'))
     if out.suffix.lower() == '.mp4':
-        from multileg_ros.core.animation import FFMPEG_HINT, find_ffmpeg
+        from multileg_ros.animation import FFMPEG_HINT, find_ffmpeg
         if find_ffmpeg() is None:
             raise UsageError(FFMPEG_HINT)
     run = load_run(args, (args.start, args.end))
@@ -167,7 +167,7 @@ def _run_command(commands, name, help_text, handler, out_help):
 
 
 def register(commands):
-    from multileg_ros.core.animation import FORCE_STYLES
+    from multileg_ros.animation import FORCE_STYLES
     from multileg_ros.core.plotting import SNAPSHOT_LAYOUTS
     animate = _run_command(commands, 'animate', 'the body walking, as a GIF or an MP4',
                            cmd_animate, 'FILE.gif (Pillow) or FILE.mp4 (ffmpeg)')

@@ -3,12 +3,14 @@
 import sys
 import time
 
-from multileg_ros.cli.common import (add_gait_arguments, add_model_arguments, add_set_argument,
-                                     body_and_gait, finite_float, non_negative_float,
-                                     parse_settings, positive_float, prepare_out_dir, SEED,
-                                     UsageError, whole_number, write_json)
+from multileg_ros.cli.common import (add_gait_arguments, add_model_arguments,
+                                     add_perturbation_argument, add_set_argument, body_and_gait,
+                                     finite_float, parse_settings, positive_float,
+                                     prepare_out_dir, SEED, UsageError, whole_number,
+                                     write_json)
 from multileg_ros.core import gaits
-from multileg_ros.core.study_parameters import FLOQUET_STEPS_PER_PERIOD, parameter_help
+from multileg_ros.core.defaults import DEFAULTS
+from multileg_ros.core.study_parameters import parameter_help
 
 STUDY_HELP = parameter_help()
 
@@ -39,47 +41,28 @@ def cmd_floquet(args):
     return 0
 
 
-def cmd_controller_sweep(args):
-    """``multileg sweep --controller``: a grid over the controller's parameters."""
-    from multileg_ros.core import plotting, sweep
-    from multileg_ros.core.controllers import controller_class
-    try:
-        chosen = controller_class(args.controller)
-        axes = [sweep.parse_controller_axis(text, chosen) for text in args.axis]
-        fixed = {}
-        for text in args.set or ():
-            name, values = sweep.parse_controller_axis(text, chosen)
-            if len(values) != 1:
-                raise ValueError(f'--set {text!r}: one value')
-            fixed[name] = values[0]
-        spec = sweep.ControllerSweepSpec(args.controller, axes, args.t_end, args.step,
-                                         args.perturbation, args.seed, fixed)
-    except ValueError as error:
-        raise UsageError(str(error)) from None
-    out_dir = prepare_out_dir(args.out)
-    started = time.monotonic()
-    try:
-        rows = sweep.run_controller_sweep(spec, out_dir, args.workers, _progress('sweep'))
-    except ValueError as error:
-        raise UsageError(str(error)) from None
-    failed = [row for row in rows if row.get('error')]
-    print(f'sweep of {len(rows)} points done in {time.monotonic() - started:.1f} s'
-          + (f'; {len(failed)} ended early, the first: {failed[0]["error"]}' if failed else ''),
-          file=sys.stderr)
-    for path in plotting.plot_sweep(rows, [n for n, _ in axes], out_dir, args.format):
-        print(f'wrote {path}', file=sys.stderr)
-    print(f'wrote {out_dir / "sweep.csv"}', file=sys.stderr)
-    return 0
-
-
 def cmd_sweep(args):
+    """``multileg sweep``: a grid over a gait's and the body's parameters, or with
+    ``--controller`` over a controller's and the body's."""
     from multileg_ros.core import plotting, sweep
-    if args.controller is not None:
-        return cmd_controller_sweep(args)
     try:
-        axes = [sweep.parse_axis(text) for text in args.axis]
-        spec = sweep.SweepSpec(axes, args.gait, args.t_end, args.step, args.output_interval,
-                               args.perturbation, args.seed, fixed=parse_settings(args.set))
+        if args.controller is None:
+            axes = [sweep.parse_axis(text) for text in args.axis]
+            spec = sweep.SweepSpec(axes, args.gait, args.t_end, args.step,
+                                   args.output_interval, args.perturbation, args.seed,
+                                   fixed=parse_settings(args.set))
+        else:
+            from multileg_ros.controller_loader import controller_class
+            chosen = controller_class(args.controller)
+            axes = [sweep.parse_controller_axis(text, chosen) for text in args.axis]
+            fixed = {}
+            for text in args.set or ():
+                name, values = sweep.parse_controller_axis(text, chosen)
+                if len(values) != 1:
+                    raise ValueError(f'--set {text!r}: one value')
+                fixed[name] = values[0]
+            spec = sweep.ControllerSweepSpec(args.controller, axes, args.t_end, args.step,
+                                             args.perturbation, args.seed, fixed)
     except ValueError as error:
         raise UsageError(str(error)) from None
     if len(axes) > 2:
@@ -88,11 +71,12 @@ def cmd_sweep(args):
     out_dir = prepare_out_dir(args.out)
     started = time.monotonic()
     try:
-        rows = sweep.run_sweep(spec, out_dir, engine, args.workers, args.scheduler,
-                               args.batch_size, _progress('sweep'))
+        rows = sweep.run_sweep(spec, out_dir, engine, args.batch_size, _progress('sweep'))
     except ValueError as error:
         raise UsageError(str(error)) from None
-    print(f'sweep of {len(rows)} points done in {time.monotonic() - started:.1f} s',
+    failed = [row for row in rows if row.get('error')]
+    print(f'sweep of {len(rows)} points done in {time.monotonic() - started:.1f} s'
+          + (f'; {len(failed)} ended early, the first: {failed[0]["error"]}' if failed else ''),
           file=sys.stderr)
     for path in plotting.plot_sweep(rows, [n for n, _ in axes], out_dir, args.format):
         print(f'wrote {path}', file=sys.stderr)
@@ -120,12 +104,15 @@ def _bracket(text):
 
 
 def cmd_critical(args):
-    from multileg_ros.core.critical import critical_values, critical_value, nearest_to_paper
+    from multileg_ros.core.study_parameters import canonical
     started = time.monotonic()
+    # What can be refused without a computation is, before the analysis is loaded.
     fixed = _study_inputs(lambda: parse_settings(args.set))
-    if args.bracket is not None:
-        results = [_study_inputs(lambda: critical_value(args.gait, args.param,
-                                                        _bracket(args.bracket), fixed,
+    _study_inputs(lambda: canonical(args.param))
+    bracket = _study_inputs(lambda: _bracket(args.bracket))
+    from multileg_ros.core.critical import critical_values, critical_value, nearest_to_paper
+    if bracket is not None:
+        results = [_study_inputs(lambda: critical_value(args.gait, args.param, bracket, fixed,
                                                         args.steps))]
         print(f'{args.gait} gait, {results[0].parameter} in the given bracket:')
     else:
@@ -160,27 +147,30 @@ def _print_critical(result):
 
 
 def cmd_stability_map(args):
-    from multileg_ros.core import plotting, sweep
-    from multileg_ros.core.critical import require_continuous, trace_boundary
-    from multileg_ros.core.study_parameters import default_value, parse_axis
+    from multileg_ros.core.study_parameters import default_value, parse_axis, require_continuous
 
     def parse():
         x_axis, y_axis = parse_axis(args.x, min_count=2), parse_axis(args.y, min_count=2)
         require_continuous(y_axis[0])
-        spec = sweep.SweepSpec([x_axis, y_axis], args.gait, exponent_only=True,
-                               floquet_steps=args.steps, fixed=parse_settings(args.set))
-        return x_axis[0], y_axis[0], spec
-    x_name, y_name, spec = _study_inputs(parse)
+        return x_axis, y_axis, parse_settings(args.set)
+    x_axis, y_axis, fixed = _study_inputs(parse)
+    from multileg_ros.core import plotting, sweep
+    from multileg_ros.core.critical import trace_boundary
+    from multileg_ros.core.tables import write_csv
+    spec = _study_inputs(lambda: sweep.SweepSpec([x_axis, y_axis], args.gait,
+                                                 exponent_only=True, floquet_steps=args.steps,
+                                                 fixed=fixed))
+    x_name, y_name = x_axis[0], y_axis[0]
     engine = _engine(args)
     out_dir = prepare_out_dir(args.out)
     started = time.monotonic()
     try:
-        rows = sweep.run_sweep(spec, out_dir, engine, args.workers, args.scheduler,
-                               args.batch_size, _progress('map'), table='map.csv')
+        rows = sweep.run_sweep(spec, out_dir, engine, args.batch_size, _progress('map'),
+                               table='map.csv')
     except ValueError as error:
         raise UsageError(str(error)) from None
     boundary = trace_boundary(args.gait, x_name, y_name, rows, spec.fixed, args.steps)
-    sweep.write_csv(out_dir / 'boundary.csv', [x_name, y_name], boundary)
+    write_csv(out_dir / 'boundary.csv', [x_name, y_name], boundary)
     paper = tuple(spec.fixed.get(n, default_value(args.gait, n)) for n in (x_name, y_name))
     plotting.plot_stability_map(rows, boundary, x_name, y_name, paper, out_dir / 'map.png',
                                 f'{args.gait} gait')
@@ -192,22 +182,22 @@ def cmd_stability_map(args):
 
 
 def cmd_continuation(args):
-    from multileg_ros.core import plotting, sweep
-    from multileg_ros.core.continuation import continuation
-    from multileg_ros.core.critical import require_continuous
-    from multileg_ros.core.study_parameters import parse_axis
+    from multileg_ros.core.study_parameters import parse_axis, require_continuous
 
     def parse():
         axis = parse_axis(args.param, min_count=2)
         require_continuous(axis[0])
         return axis, parse_settings(args.set)
     axis, fixed = _study_inputs(parse)
+    from multileg_ros.core import plotting
+    from multileg_ros.core.continuation import continuation
+    from multileg_ros.core.tables import write_csv
     out_dir = prepare_out_dir(args.out)
     started = time.monotonic()
     branch = _study_inputs(lambda: continuation(args.gait, axis, fixed, args.t_settle,
                                                 args.t_measure, perturbation=args.perturbation,
                                                 seed=args.seed))
-    sweep.write_csv(out_dir / 'branch.csv',
+    write_csv(out_dir / 'branch.csv',
               [branch.parameter, 'leading_exponent', 'amplitude_up', 'speed_up',
                'amplitude_down', 'speed_down'],
               zip(branch.values, branch.exponents, branch.amplitude_up, branch.speed_up,
@@ -230,14 +220,16 @@ def cmd_continuation(args):
 
 def _engine(args):
     """The engine asked for (a scheduler address implies Dask), checked to be there."""
-    engine = 'dask' if args.scheduler or args.engine == 'dask' else args.engine
-    if engine == 'dask':
+    if args.scheduler or args.engine == 'dask':
         try:
             import dask.distributed  # noqa: F401
         except ImportError:
             raise UsageError("the dask engine needs dask.distributed: pip install "
                              "'multileg_ros[dask]'") from None
-    return engine
+        from multileg_ros.dask_engine import DaskEngine
+        return DaskEngine(args.scheduler, args.workers)
+    from multileg_ros.core.engines import LocalEngine
+    return LocalEngine(args.workers)
 
 
 def _progress(label):
@@ -254,15 +246,20 @@ def study_command(commands, name, help_text):
     return parser
 
 
-def add_engine_arguments(parser):
+def add_engine_arguments(parser, bodies='bodies'):
+    """``--engine``, ``--scheduler``, ``--workers`` and ``--batch-size``, alike for every
+    study that runs batches (``bodies``: what a batch runs, for the help)."""
     parser.add_argument('--engine', choices=('local', 'dask'), default='local',
-                        help='local: batches in this process, each over all cores; dask: '
-                             'batches as tasks of a Dask cluster')
+                        help=f'local: the batches one after the other here, the {bodies} of '
+                             'each on threads over the cores; dask: each batch one task of a '
+                             'Dask cluster')
     parser.add_argument('--scheduler', help='address of a Dask scheduler (implies dask)')
     parser.add_argument('--workers', type=whole_number(1), default=None,
-                        help='worker processes of a local Dask cluster (default 1)')
+                        help=f'local: threads over a batch\'s {bodies} (default: the cores); '
+                             'dask without --scheduler: worker processes of a local cluster '
+                             '(default 1)')
     parser.add_argument('--batch-size', type=whole_number(1), default=50,
-                        help='points integrated together in one task')
+                        help='points integrated together in one batch')
 
 
 def register(commands):
@@ -273,7 +270,7 @@ def register(commands):
                          help='signed phase lag per link [rad]: --set phase_lag= spelt '
                               'shorter')
     floquet.add_argument('--steps-per-period', type=whole_number(4),
-                         default=FLOQUET_STEPS_PER_PERIOD)
+                         default=DEFAULTS.floquet_steps)
     floquet.add_argument('--json', help='write the result to this file')
     add_gait_arguments(floquet)
     add_model_arguments(floquet)
@@ -291,13 +288,15 @@ def register(commands):
     sweep.add_argument('--controller', metavar='module:Class|path.py:Class',
                        help='sweep a closed loop instead of a gait: an --axis or --set named '
                             "as one of the controller's parameters sets it (its compiled "
-                            'form runs where it has one, the points on --workers threads)')
-    sweep.add_argument('--t-end', type=positive_float, default=600.0)
-    sweep.add_argument('--step', type=positive_float, default=0.01, help='RK4 step')
-    sweep.add_argument('--output-interval', type=positive_float, default=0.1)
-    sweep.add_argument('--perturbation', type=non_negative_float, default=1e-6)
+                            'form runs where it has one)')
+    sweep.add_argument('--t-end', type=positive_float, default=DEFAULTS.t_end)
+    sweep.add_argument('--step', type=positive_float, default=DEFAULTS.step, help='RK4 step')
+    sweep.add_argument('--output-interval', type=positive_float,
+                       default=DEFAULTS.study_output_interval,
+                       help='spacing of the samples a gait sweep keeps')
+    add_perturbation_argument(sweep, DEFAULTS.sweep_perturbation)
     sweep.add_argument('--seed', type=SEED, default=0)
-    add_engine_arguments(sweep)
+    add_engine_arguments(sweep, 'bodies (gaits or closed loops)')
     sweep.add_argument('--format', choices=('png', 'svg', 'pdf'), default='png')
     sweep.set_defaults(handler=cmd_sweep)
 
@@ -312,8 +311,9 @@ def register(commands):
                                "other parameters from 1/16 to 16 times the paper's value, "
                                'neighbours at most 2 %% apart (finds every window wider than '
                                '2 %% of its upper end)')
-    critical.add_argument('--steps', type=whole_number(4), default=FLOQUET_STEPS_PER_PERIOD,
-                          help='RK4 steps per forcing period')
+    critical.add_argument('--steps', type=whole_number(4), default=DEFAULTS.floquet_steps,
+                          help='RK4 steps per forcing period of the roots (the scan grid: '
+                               f'{DEFAULTS.scan_steps})')
     critical.add_argument('--json', help='write the result to this file')
     critical.set_defaults(handler=cmd_critical)
 
@@ -322,20 +322,22 @@ def register(commands):
     stability_map.add_argument('--x', required=True, metavar='NAME=START:STOP:COUNT')
     stability_map.add_argument('--y', required=True, metavar='NAME=START:STOP:COUNT')
     stability_map.add_argument('--out', required=True, help='output directory (resumable)')
-    stability_map.add_argument('--steps', type=whole_number(4), default=300,
-                               help='RK4 steps per forcing period')
-    add_engine_arguments(stability_map)
+    stability_map.add_argument('--steps', type=whole_number(4), default=DEFAULTS.scan_steps,
+                               help='RK4 steps per forcing period, of the grid and of the '
+                                    'boundary')
+    add_engine_arguments(stability_map, 'Floquet analyses')
     stability_map.set_defaults(handler=cmd_stability_map)
 
     branch = study_command(commands, 'continuation',
                            'the saturated undulation across the boundary')
     branch.add_argument('--param', required=True, metavar='NAME=START:STOP:COUNT')
     branch.add_argument('--out', required=True, help='output directory')
-    branch.add_argument('--t-settle', type=positive_float, default=300.0,
+    branch.add_argument('--t-settle', type=positive_float, default=DEFAULTS.continuation_settle,
                         help='time each point runs before it is measured')
-    branch.add_argument('--t-measure', type=positive_float, default=300.0,
+    branch.add_argument('--t-measure', type=positive_float,
+                        default=DEFAULTS.continuation_measure,
                         help='time over which amplitude and speed are measured')
-    branch.add_argument('--perturbation', type=non_negative_float, default=1e-3,
-                        help='joint-angle perturbation of the first start [rad]')
+    add_perturbation_argument(branch, DEFAULTS.continuation_perturbation,
+                              'joint-angle perturbation of the first start [rad]')
     branch.add_argument('--seed', type=SEED, default=0)
     branch.set_defaults(handler=cmd_continuation)

@@ -1,2 +1,8 @@
-"""Example controllers (:class:`multileg_ros.core.controllers.Controller` subclasses), each with
-its compiled form: ``head_speed:HeadSpeedPI`` and ``phase_feedback:PhaseFeedbackGait``."""
+"""Moved: the example controllers are :mod:`multileg_ros.example_controllers`.  This path, and
+``multileg_ros.controllers.head_speed:HeadSpeedPI`` style names, work until the 0.2.0 release,
+with a warning."""
+
+import warnings
+
+warnings.warn('multileg_ros.controllers has moved to multileg_ros.example_controllers',
+              DeprecationWarning, stacklevel=2)

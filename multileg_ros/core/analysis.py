@@ -98,7 +98,7 @@ def run_metrics(time, joint_angles, head_speed, forcing_power,
 
 
 def result_metrics(result, threshold=DEFAULT_ONSET_THRESHOLD):
-    """:func:`run_metrics` of a :class:`multileg_ros.core.simulation.SimulationResult`."""
+    """:func:`run_metrics` of a :class:`multileg_ros.core.results.SimulationResult`."""
     return result.metrics(threshold)
 
 

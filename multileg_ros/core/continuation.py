@@ -8,11 +8,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from multileg_ros.core import model
-from multileg_ros.core.critical import (check_fixed, critical_root, DEFAULT_STEPS,
-                                        leading_floquet, require_continuous)
-from multileg_ros.core.simulation import (initial_state, integrate_waves, perturb_joint_angles,
-                                          sample_times, split_state)
+from multileg_ros.core import model, offline
+from multileg_ros.core.critical import (check_fixed, critical_root, leading_floquet,
+                                        require_continuous)
+from multileg_ros.core.defaults import DEFAULTS
+from multileg_ros.core.states import initial_state, perturb_joint_angles
 from multileg_ros.core.study_parameters import canonical, study_point
 
 __all__ = ['Branch', 'continuation']
@@ -42,13 +42,13 @@ class Branch:
 
 def _run_point(gait_name, values, state, t_settle, t_measure, step, output_interval):
     body, gait = study_point(gait_name, values)
-    time = sample_times(t_settle + t_measure, output_interval)
-    states = integrate_waves(body, [gait], state[None], time, 'rk4', step=step)[:, 0]
-    late = time >= t_settle - 1e-9
-    q, qd = split_state(states[late], body)
+    result = offline.run(body, gait, t_settle + t_measure, method='rk4', step=step,
+                         output_interval=output_interval, state0=state).raise_for_failure()
+    late = result.time >= t_settle - 1e-9
+    q, qd = result.q[late], result.qd[late]
     envelope = np.max(np.abs(model.joint_angles(q)), axis=1)
     speed = model.head_speed(qd)
-    end = states[-1].copy()
+    end = result.final_state
     end[:2] = 0.0  # the next point starts at the origin: the walk is translation-invariant
     # Settled: the same amplitude in both halves of the window (or a straight walk).
     first, second = (float(np.max(half)) for half in np.array_split(envelope, 2))
@@ -56,9 +56,11 @@ def _run_point(gait_name, values, state, t_settle, t_measure, step, output_inter
     return float(np.max(envelope)), float(np.mean(speed)), end, settled
 
 
-def continuation(gait_name, axis, fixed=None, t_settle=300.0, t_measure=300.0, step=0.01,
-                 output_interval=0.1, perturbation=1e-3, seed=0, steps=DEFAULT_STEPS,
-                 kick=1e-6):
+def continuation(gait_name, axis, fixed=None, t_settle=DEFAULTS.continuation_settle,
+                 t_measure=DEFAULTS.continuation_measure, step=DEFAULTS.step,
+                 output_interval=DEFAULTS.study_output_interval,
+                 perturbation=DEFAULTS.continuation_perturbation, seed=0,
+                 steps=DEFAULTS.floquet_steps, kick=1e-6):
     """The late amplitude and head speed along ``axis``, swept up and then down.
 
     Parameters

@@ -18,26 +18,24 @@ import math
 import numpy as np
 from scipy.optimize import brentq
 
-from multileg_ros.core import floquet, model
+from multileg_ros.core import floquet, model, offline
+from multileg_ros.core.defaults import DEFAULTS
 from multileg_ros.core.floquet import leading_floquet
-from multileg_ros.core.simulation import integrate_waves, sample_times, split_state
-from multileg_ros.core.study_parameters import canonical, default_value, study_point
+from multileg_ros.core.study_parameters import (canonical, default_value, require_continuous,
+                                                study_point)
 
 __all__ = ['CriticalMode', 'CriticalResult', 'leading_floquet', 'require_continuous',
            'critical_value', 'critical_values', 'critical_root', 'default_scan', 'Scan',
-           'sign_changes', 'trace_boundary', 'check_fixed', 'DEFAULT_STEPS']
+           'sign_changes', 'trace_boundary', 'check_fixed']
 
-#: RK4 steps per forcing period of the Floquet analysis.
-DEFAULT_STEPS = floquet.DEFAULT_STEPS_PER_PERIOD
 ROOT_RTOL = 1e-9
 ANGLE_TOLERANCE = 1e-3
 # The scan of critical_values: phase_lag values at most 0.02 rad apart; other parameters
-# log-spaced over start / 16 ... start * 16, neighbours at most 2 % apart; the grid's exponents
-# at 300 RK4 steps per period (within 1e-6 of 600), the roots refined at DEFAULT_STEPS.
+# log-spaced over start / 16 ... start * 16, neighbours at most 2 % apart (the grid's exponents
+# at DEFAULTS.scan_steps, the roots refined at DEFAULTS.floquet_steps).
 PHASE_LAG_SCAN_STEP = 0.02
 SCAN_SPAN = 16.0
 SCAN_RATIO = 1.02
-SCAN_STEPS = 300
 
 
 @dataclass
@@ -85,14 +83,6 @@ class CriticalResult:
         return asdict(self)
 
 
-def require_continuous(name):
-    """Refuse ``n_links`` where a root or a branch needs a continuous parameter."""
-    if name == 'n_links':
-        raise ValueError('n_links is a whole number: a crossing, boundary or branch needs a '
-                         'continuous parameter (use multileg sweep over n_links)')
-    return name
-
-
 def observed_mode(body, gait, vector, standing=False, periods=12, samples_per_period=60,
                   size=1e-7):
     """The critical mode as the body performs it, and its frequency [cycles/time].
@@ -110,9 +100,10 @@ def observed_mode(body, gait, vector, standing=False, periods=12, samples_per_pe
     direction = np.real(vector) if np.linalg.norm(np.real(vector)) > 1e-3 else np.imag(vector)
     start = state0 + size * direction / np.max(np.abs(direction))
     step = gait.period / (10 * samples_per_period)
-    time = sample_times(periods * gait.period, 10 * step)
-    states = integrate_waves(body, [gait], start[None], time, 'rk4', step=step)[:, 0]
-    phi = model.joint_angles(split_state(states, body)[0]) / size
+    result = offline.run(body, gait, periods * gait.period, method='rk4', step=step,
+                         output_interval=10 * step, state0=start).raise_for_failure()
+    time = result.time
+    phi = model.joint_angles(result.q) / size
     spectrum = np.fft.rfft(phi - phi.mean(axis=0), axis=0)
     peak = 1 + int(np.argmax(np.sum(np.abs(spectrum[1:]) ** 2, axis=1)))
     frequency = peak / (time[-1] + time[1])
@@ -207,8 +198,8 @@ def check_fixed(name, fixed):
     return fixed
 
 
-def critical_values(gait_name, name, fixed=None, steps=DEFAULT_STEPS, scan=None,
-                    scan_steps=SCAN_STEPS):
+def critical_values(gait_name, name, fixed=None, steps=DEFAULTS.floquet_steps, scan=None,
+                    scan_steps=DEFAULTS.scan_steps):
     """Every value of ``name`` where the leading exponent crosses zero, found by a scan.
 
     Parameters
@@ -283,7 +274,7 @@ def _confirm_bracket(floquet_at, values, low, high):
     return None
 
 
-def critical_value(gait_name, name, bracket=None, fixed=None, steps=DEFAULT_STEPS):
+def critical_value(gait_name, name, bracket=None, fixed=None, steps=DEFAULTS.floquet_steps):
     """The value of ``name`` at which the straight walk under ``gait_name`` turns unstable.
 
     Parameters
@@ -314,7 +305,7 @@ def critical_value(gait_name, name, bracket=None, fixed=None, steps=DEFAULT_STEP
     return _critical_result(gait_name, *_checked_bracket(gait_name, name, bracket, fixed, steps))
 
 
-def critical_root(gait_name, name, bracket, fixed=None, steps=DEFAULT_STEPS):
+def critical_root(gait_name, name, bracket, fixed=None, steps=DEFAULTS.floquet_steps):
     """The root alone of :func:`critical_value` with a bracket (no type, no mode)."""
     _, _, floquet_at, low, high = _checked_bracket(gait_name, name, bracket, fixed, steps)
     return float(_refine_root(floquet_at, low, high))
@@ -383,7 +374,7 @@ class _Bracket:
     f_latest: float
 
 
-def trace_boundary(gait_name, x_name, y_name, rows, fixed=None, steps=DEFAULT_STEPS,
+def trace_boundary(gait_name, x_name, y_name, rows, fixed=None, steps=DEFAULTS.floquet_steps,
                    rtol=1e-6, max_iterations=60):
     """The neutral curve of a map: for each x, every y where the exponent changes sign.
 

@@ -10,34 +10,40 @@ The monodromy matrix (the flow map's Jacobian over one forcing period) is taken 
 differences of the full nonlinear flow, all perturbed bodies integrated as one batch with
 fixed-step RK4.  The plane's symmetries (translation in x and y, rotation) span an invariant
 subspace with multipliers 1; the exponents reported are those of the complement.
+
+A closed loop (:func:`closed_loop_floquet`) is analysed the same way: its state at the
+command instants is the body's and its controller's, and its period map is taken through the
+compiled closed loop.
 """
 
 from dataclasses import dataclass
 import math
+from typing import NamedTuple
 
 import numpy as np
 
-from multileg_ros.core import integrators
-from multileg_ros.core.gaits import wave_array
-from multileg_ros.core.study_parameters import FLOQUET_STEPS_PER_PERIOD, study_point
+from multileg_ros.core import offline
+from multileg_ros.core.controllers import steps_per_command
+from multileg_ros.core.defaults import DEFAULTS
+from multileg_ros.core.study_parameters import study_point
 
-__all__ = ['FloquetResult', 'periodic_straight_walk', 'floquet_analysis', 'monodromy',
-           'monodromies', 'flow_batch', 'symmetry_generators', 'symmetry_bases',
-           'split_symmetries', 'leading_mode', 'leading_modes', 'leading_floquet',
-           'steady_walk_jacobian', 'DEFAULT_STEPS_PER_PERIOD']
+__all__ = ['FloquetResult', 'LeadingMode', 'periodic_straight_walk', 'floquet_analysis',
+           'closed_loop_floquet', 'monodromy', 'monodromies', 'flow_batch',
+           'symmetry_generators', 'symmetry_bases', 'split_symmetries', 'leading_mode',
+           'leading_modes', 'leading_floquet', 'steady_walk_jacobian']
 
-DEFAULT_STEPS_PER_PERIOD = FLOQUET_STEPS_PER_PERIOD
 DIFFERENCE_STEP = 1e-6
 
 
 @dataclass
 class FloquetResult:
-    """Floquet analysis of one gait's straight walk.
+    """Floquet analysis of a straight walk: of a gait's, or of a closed loop's.
 
     Attributes
     ----------
     multipliers : ndarray, complex
-        Multipliers of the shape dynamics (the symmetry directions removed), largest first.
+        Multipliers of the shape dynamics, and of a controller's state for a closed loop
+        (the symmetry directions removed), largest first.
     exponents : ndarray
         ``log|mu| / period`` [1/time], same order.
     leading_exponent : float
@@ -48,9 +54,11 @@ class FloquetResult:
         Multipliers of the symmetry subspace (all 1 up to the numerical error).
     period : float
     periodic_state : ndarray
-        State of the periodic straight walk at t = 0.
+        State of the periodic straight walk at a period's start (for a closed loop: the body's
+        state, then the controller's).
     periodicity_error : float
-        Largest ``|velocity change|`` over one period of the full model started on that state.
+        Largest change over one period of the full model started on that state: of the
+        velocities (and of a controller's state).
     convergence : float or None
         Change of the leading exponent when the RK4 step is halved.
     """
@@ -77,6 +85,14 @@ class FloquetResult:
             'periodicity_error': self.periodicity_error,
             'convergence': self.convergence,
         }
+
+
+class LeadingMode(NamedTuple):
+    """The leading Floquet exponent of a straight walk, its multiplier and its mode."""
+
+    exponent: float
+    multiplier: complex
+    vector: np.ndarray
 
 
 def periodic_straight_walk(params, gait, heading=0.0):
@@ -139,22 +155,24 @@ def flow_batch(params, gait_list, states, steps, non_finite='raise'):
     -------
     ndarray, shape (B, 2 (N+2))
     """
-    states = np.ascontiguousarray(states, dtype=float)
-    waves = wave_array(gait_list)
-    physical = (np.stack([p.physical for p in params]) if isinstance(params, (list, tuple))
-                else np.tile(params.physical, (len(states), 1)))
-    out = np.empty((2,) + states.shape)
-    outcome = integrators.BatchOutcome.empty(len(states))
-    integrators.rk4_batch(states, waves, physical, 0.0, waves[:, 2] / steps, steps, out,
-                          *outcome.arrays())
-    if non_finite == 'nan':
-        out[1][outcome.failed] = np.nan
-    else:
-        outcome.raise_for_failure(states.shape[1] // 2 - 2, 'the flow over one period')
-    return out[1]
+    periods = [gait.period for gait in gait_list]
+    runs = offline.run(list(params) if isinstance(params, (list, tuple)) else params,
+                       list(gait_list), periods, method='rk4',
+                       step=[period / steps for period in periods], output_interval=periods,
+                       state0=states)
+    ends = np.empty((len(runs), len(runs[0].final_state)))
+    for body, result in enumerate(runs):
+        if result.outcome.error is None:
+            ends[body] = result.final_state
+        elif non_finite == 'nan':
+            ends[body] = np.nan
+        else:
+            raise RuntimeError(f'the flow over one period of body {body} failed: '
+                               f'{result.outcome.error}')
+    return ends
 
 
-def monodromies(params, gait_list, states0, steps=DEFAULT_STEPS_PER_PERIOD,
+def monodromies(params, gait_list, states0, steps=DEFAULTS.floquet_steps,
                 epsilon=DIFFERENCE_STEP, non_finite='raise'):
     """Jacobians of the one-period flow maps at ``states0[g]`` under ``gait_list[g]``.
 
@@ -183,7 +201,7 @@ def monodromies(params, gait_list, states0, steps=DEFAULT_STEPS_PER_PERIOD,
     return matrices, end[:, 0]
 
 
-def monodromy(params, gait, state0, steps=DEFAULT_STEPS_PER_PERIOD, epsilon=DIFFERENCE_STEP):
+def monodromy(params, gait, state0, steps=DEFAULTS.floquet_steps, epsilon=DIFFERENCE_STEP):
     """Jacobian of the one-period flow map at ``state0`` by central differences.
 
     Returns
@@ -198,8 +216,12 @@ def monodromy(params, gait, state0, steps=DEFAULT_STEPS_PER_PERIOD, epsilon=DIFF
 
 def symmetry_bases(state, params):
     """Orthonormal bases of the symmetry directions at ``state`` and of their complement
-    (the shape space), shapes ``(2 (N+2), 3)`` and ``(2 (N+2), 2 (N+2) - 3)``."""
-    generators = symmetry_generators(state, params)
+    (the shape space), shapes ``(S, 3)`` and ``(S, S - 3)``.  ``state`` is the body's
+    ``2 (N+2)`` coordinates and velocities, followed by a closed loop's controller state, if
+    any, which the plane's symmetries leave as it is."""
+    generators = np.zeros((state.size, 3))
+    n_state = 2 * params.n_coordinates
+    generators[:n_state] = symmetry_generators(state[:n_state], params)
     basis, _ = np.linalg.qr(np.concatenate((generators, np.eye(state.size)), axis=1))
     return basis[:, :generators.shape[1]], basis[:, generators.shape[1]:]
 
@@ -228,7 +250,7 @@ def leading_mode(matrix, state, params, key=np.abs):
     return value, vector
 
 
-def leading_modes(params, gait_list, steps=DEFAULT_STEPS_PER_PERIOD, non_finite='raise'):
+def leading_modes(params, gait_list, steps=DEFAULTS.floquet_steps, non_finite='raise'):
     """Leading Floquet exponent, multiplier and mode of each gait's straight walk, batched.
 
     ``params`` is one body for all gaits or a list with one per gait (of the same N).  With
@@ -237,7 +259,7 @@ def leading_modes(params, gait_list, steps=DEFAULT_STEPS_PER_PERIOD, non_finite=
 
     Returns
     -------
-    list of (float, complex, ndarray)
+    list of LeadingMode
         ``(log|mu| / period, mu, eigenvector)`` per gait.
     """
     bodies = params if isinstance(params, (list, tuple)) else [params] * len(gait_list)
@@ -246,10 +268,12 @@ def leading_modes(params, gait_list, steps=DEFAULT_STEPS_PER_PERIOD, non_finite=
     results = []
     for body, gait, state, matrix in zip(bodies, gait_list, states0, matrices):
         if not np.all(np.isfinite(matrix)):
-            results.append((math.nan, complex(math.nan, math.nan), np.full(state.size, np.nan)))
+            results.append(LeadingMode(math.nan, complex(math.nan, math.nan),
+                                       np.full(state.size, np.nan)))
             continue
         multiplier, vector = leading_mode(matrix, state, body)
-        results.append((float(np.log(abs(multiplier)) / gait.period), multiplier, vector))
+        results.append(LeadingMode(float(np.log(abs(multiplier)) / gait.period), multiplier,
+                                   vector))
     return results
 
 
@@ -268,7 +292,7 @@ def _analyse(params, gait, steps):
                          neutral, gait.period, state0, periodicity_error)
 
 
-def floquet_analysis(params, gait, steps_per_period=DEFAULT_STEPS_PER_PERIOD,
+def floquet_analysis(params, gait, steps_per_period=DEFAULTS.floquet_steps,
                      check_convergence=True, periodicity_tolerance=1e-8):
     """Floquet multipliers and exponents of the straight walk under ``gait``.
 
@@ -298,6 +322,87 @@ def floquet_analysis(params, gait, steps_per_period=DEFAULT_STEPS_PER_PERIOD,
     return result
 
 
+def closed_loop_floquet(params, controller, period, step=DEFAULTS.step, settle_periods=20,
+                        epsilon=DIFFERENCE_STEP, workers=None):
+    """Floquet multipliers of the straight walk of ``controller`` driving the body.
+
+    The state of a closed loop at its command instants is the body's state and the
+    controller's internal state (an oscillator's phases, an integrator ...).  Over one forcing
+    period the loop maps it to the next period's: the monodromy is this map's Jacobian, by
+    central differences of the compiled closed loop (:func:`multileg_ros.core.offline.run`),
+    every perturbed loop on its own thread.  The straight walk is found by letting a straight
+    body walk for ``settle_periods`` periods: a straight body stays straight, and its speed
+    and the controller's state settle onto the periodic walk.
+
+    Parameters
+    ----------
+    params : multileg_ros.core.model.ChainParameters
+    controller : multileg_ros.core.controllers.Controller
+        With a compiled form (its internal state is then an array to perturb).
+    period : float
+        The loop's forcing period [s], a whole number of command periods (the wave's).
+    step : float
+        RK4 step; it must divide the command period.
+    settle_periods : int
+        Periods a straight body walks before the map is taken.
+    epsilon : float
+        Central-difference step.
+    workers : int, optional
+        Threads (default: the machine's cores).
+
+    Returns
+    -------
+    FloquetResult
+
+    Raises
+    ------
+    ValueError
+        Without a compiled form, or when ``period`` is no whole number of command periods.
+    """
+    from concurrent.futures import ThreadPoolExecutor
+    import os
+    if controller.compiled_command is None:
+        raise ValueError(f'{controller.name} has no compiled form: its state cannot be '
+                         'perturbed')
+    per_command = steps_per_command(controller, step)
+    commands = period / controller.command_period
+    if abs(commands - round(commands)) > 1e-9 * commands:
+        raise ValueError(f'period {period:g} is not a whole number of command periods of '
+                         f'{controller.command_period:g}')
+    commands = int(round(commands))
+    n_state = 2 * params.n_coordinates
+
+    def period_map(first_command, loop_state):
+        """The loop's state (body, controller) one period after ``loop_state``, which holds at
+        command instant ``first_command``."""
+        result = offline.run(params, controller, period,
+                             step=controller.command_period / per_command,
+                             state0=loop_state[:n_state], compiled=True,
+                             controller_state0=loop_state[n_state:],
+                             first_command=first_command, command_at_end=False)
+        if result.outcome.error is not None:
+            return np.full(loop_state.shape, np.nan)
+        return np.concatenate((result.final_state, result.controller_state))
+
+    loop_state = np.concatenate((np.zeros(n_state), controller.initial_internal()))
+    for periods in range(settle_periods):
+        loop_state = period_map(periods * commands, loop_state)
+    first = settle_periods * commands
+    size = loop_state.size
+    perturbed = [loop_state] + [loop_state + epsilon * unit for unit in np.eye(size)] + [
+        loop_state - epsilon * unit for unit in np.eye(size)]
+    with ThreadPoolExecutor(max_workers=workers or os.cpu_count()) as pool:
+        ends = np.array(list(pool.map(lambda start: period_map(first, start), perturbed)))
+    matrix = (ends[1:size + 1] - ends[size + 1:]).T / (2.0 * epsilon)
+    neutral, multipliers = split_symmetries(matrix, loop_state, params)
+    exponents = np.log(np.abs(multipliers)) / period
+    change = (ends[0] - loop_state)[params.n_coordinates:]
+    return FloquetResult(multipliers, exponents, float(exponents[0]),
+                         float(abs(np.angle(multipliers[0])) / (2.0 * math.pi * period)),
+                         neutral, period, loop_state,
+                         float(np.max(np.abs(change))) if change.size else 0.0)
+
+
 def steady_walk_jacobian(params, forces, epsilon=DIFFERENCE_STEP):
     """Jacobian of the state derivative at the steady straight walk under constant ``forces``.
 
@@ -322,7 +427,7 @@ def steady_walk_jacobian(params, forces, epsilon=DIFFERENCE_STEP):
     return (derivative[:size] - derivative[size:]).T / (2.0 * epsilon), state
 
 
-def leading_floquet(points, gait_name, steps=DEFAULT_STEPS_PER_PERIOD, non_finite='raise'):
+def leading_floquet(points, gait_name, steps=DEFAULTS.floquet_steps, non_finite='raise'):
     """Leading Floquet exponent, multiplier and mode at many study points, batched.
 
     Parameters
@@ -337,7 +442,7 @@ def leading_floquet(points, gait_name, steps=DEFAULT_STEPS_PER_PERIOD, non_finit
 
     Returns
     -------
-    list of (exponent, multiplier, eigenvector)
+    list of LeadingMode
     """
     built = [study_point(gait_name, values) for values in points]
     results = [None] * len(points)

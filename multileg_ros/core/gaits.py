@@ -5,7 +5,7 @@ the head): the constant gait has ``a = 0``, the direct wave a positive lag (the 
 from tail to head) and the retrograde wave a negative one (head to tail).
 """
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 import math
 
 import numpy as np
@@ -116,10 +116,6 @@ class WaveGait:
     def peak_force(self):
         """The largest force on any link at any time, ``amplitude + |offset|``."""
         return self.amplitude + abs(self.offset)
-
-    def with_values(self, **changes):
-        """A copy with some fields changed (validated again)."""
-        return replace(self, **changes)
 
 
 def make_gait(name, amplitude=PAPER_AMPLITUDE, offset=PAPER_OFFSET, period=PAPER_PERIOD,

@@ -31,8 +31,7 @@ from multileg_ros.core.kernel import (copy_into, first_non_finite, held_time, st
                                       wave_forces_into, WORK_COLUMNS)
 from multileg_ros.core.model import coordinate_name
 
-__all__ = ['RK4_STAGES', 'rk4_advance', 'rk4_batch', 'dopri_batch', 'BatchOutcome', 'STATUS',
-           'DOPRI_STATUS']
+__all__ = ['RK4_STAGES', 'rk4_advance', 'rk4_batch', 'dopri_batch', 'BatchOutcome', 'STATUS']
 
 jit = numba.njit(cache=True, nogil=True, error_model='numpy')
 
@@ -42,7 +41,6 @@ RK4_STAGES = 6
 #: Exit status of a body of :func:`rk4_batch` or :func:`dopri_batch`.
 STATUS = {0: 'finished', 1: 'step size too small', 2: 'the state became non-finite'}
 FINISHED, STEP_TOO_SMALL, NON_FINITE = 0, 1, 2
-DOPRI_STATUS = STATUS
 
 
 @dataclass

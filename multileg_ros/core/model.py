@@ -22,7 +22,7 @@ __all__ = [
     'ChainParameters', 'joint_angles', 'joint_velocities', 'com_positions', 'com_velocities',
     'head_speed', 'accelerations', 'state_derivative', 'joint_torques', 'kinetic_energy',
     'spring_energy', 'power_balance', 'link_endpoints', 'link_yaws', 'coordinate_name',
-    'planar_quaternion', 'yaw_of_quaternion',
+    'planar_quaternion', 'yaw_of_quaternion', 'validate_forces',
 ]
 
 
@@ -400,3 +400,36 @@ def power_balance(q, qd, forces, params):
     drag = np.sum(params.drag_along * along ** 2 + params.drag_across * across ** 2, axis=-1)
     damper = params.damper_coefficient * np.sum(joint_velocities(qd) ** 2, axis=-1)
     return {'forcing': forcing, 'drag': drag, 'damper': damper}
+
+
+def validate_forces(values, n_links, max_force=math.inf):
+    """A force command as a float array of length ``n_links``.
+
+    Parameters
+    ----------
+    values : array_like
+        Force along each link, head first.
+    n_links : int
+    max_force : float
+        The largest ``|force|`` accepted on any link.
+
+    Raises
+    ------
+    ValueError
+        Naming the problem: wrong length, which entry is not finite, or which link's force
+        is beyond ``max_force``.
+    """
+    forces = np.array(values, dtype=float).reshape(-1)  # a copy: the caller keeps its array
+    if forces.size != n_links:
+        raise ValueError(f'expected {n_links} forces, got {forces.size}')
+    largest = np.abs(forces).max() if n_links else 0.0
+    if math.isfinite(largest) and largest <= max_force:
+        return forces
+    bad = np.flatnonzero(~np.isfinite(forces))
+    if bad.size:
+        raise ValueError(f'force {bad[0] + 1} of {n_links} is {forces[bad[0]]}')
+    beyond = np.flatnonzero(np.abs(forces) > max_force)
+    if beyond.size:
+        raise ValueError(f'force on link {beyond[0] + 1} is {forces[beyond[0]]:g}, beyond '
+                         f'max_force {max_force:g}')
+    return forces

@@ -1,7 +1,7 @@
 """The paper's Fig. 2 and Fig. 3 layouts (matplotlib is imported lazily, with the Agg backend).
 
 A *run* here is any object with ``label``, ``time``, ``joint_angles`` and ``head_speed``: a
-:class:`~multileg_ros.core.simulation.SimulationResult`, offline or read from a bag.
+:class:`~multileg_ros.core.results.SimulationResult`, offline or read from a bag.
 """
 
 import numpy as np
@@ -193,7 +193,7 @@ def plot_snapshots(run, times, path, layout='side'):
 
     Parameters
     ----------
-    run : multileg_ros.core.runs.SimulationResult
+    run : multileg_ros.core.results.SimulationResult
     times : sequence of float
         Each drawn at the last sample at or before it (its own time in the title).
     layout : {'side', 'overlay'}

@@ -1,93 +1,12 @@
-"""The result of one run, offline or recorded: the sampled trajectory with its metrics and
-figures (numpy only: reading a bag needs no compiler)."""
+"""Moved: the result of a run is in :mod:`multileg_ros.core.results`. This path works until the
+0.2.0 release, with a warning."""
 
-from dataclasses import dataclass, field
+import warnings
 
-import numpy as np
+from multileg_ros.core.results import Outcome, RunFailed, SimulationResult
 
-from multileg_ros.core import model
+__all__ = ['Outcome', 'RunFailed', 'SimulationResult']
 
-__all__ = ['SimulationResult']
-
-
-@dataclass
-class SimulationResult:
-    """The sampled trajectory of one run, offline or read from a bag
-    (:func:`multileg_ros.ros.bags.read_run`), with its metrics and figures.
-
-    Attributes
-    ----------
-    time : ndarray, shape (T,)
-    q, qd : ndarray, shape (T, N+2)
-    forces : ndarray, shape (T, N) or None
-        Leg forces applied at each sample (``None``: not recorded).
-    params : multileg_ros.core.model.ChainParameters
-    gait_name : str
-        The run's label in tables and figures (a recorded run's: the recorder's label).
-    settings : dict
-        How the run was made: integrator and initial-state settings and the right-hand-side
-        evaluations it took (``evaluations``), or the bag it was read from (``bag``).
-    """
-
-    time: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    forces: np.ndarray
-    params: model.ChainParameters
-    gait_name: str = 'custom'
-    settings: dict = field(default_factory=dict)
-
-    @property
-    def label(self):
-        return self.gait_name
-
-    def sample_indices(self, times):
-        """Index of the last sample at or before each of ``times``.
-
-        Raises
-        ------
-        ValueError
-            When one of ``times`` precedes the first sample or follows the last.
-        """
-        times = np.asarray(times, dtype=float)
-        first, last = self.time[0], self.time[-1]
-        outside = times[(times < first - 1e-9) | (times > last + 1e-9)]
-        if outside.size:
-            raise ValueError(f'time {outside[0]:g} is outside the run ({first:g} ... {last:g})')
-        # The tolerance takes a time that rounding put a hair before its sample to it.
-        index = np.searchsorted(self.time, times + 1e-9, side='right') - 1
-        return np.clip(index, 0, len(self.time) - 1)
-
-    @property
-    def joint_angles(self):
-        """Joint angles, shape (T, N-1) [rad]."""
-        return model.joint_angles(self.q)
-
-    @property
-    def head_position(self):
-        """Head point, shape (T, 2)."""
-        return self.q[:, :2]
-
-    @property
-    def head_speed(self):
-        """Head speed, shape (T,)."""
-        return model.head_speed(self.qd)
-
-    @property
-    def forcing_power(self):
-        """Power delivered by the leg forces, shape (T,) (NaN where the forces are unknown)."""
-        if self.forces is None:
-            return np.full(self.time.shape, np.nan)
-        return model.power_balance(self.q, self.qd, self.forces, self.params)['forcing']
-
-    def metrics(self, threshold=None):
-        """The run's metrics (:func:`multileg_ros.core.analysis.run_metrics`)."""
-        from multileg_ros.core import analysis
-        threshold = analysis.DEFAULT_ONSET_THRESHOLD if threshold is None else threshold
-        return analysis.run_metrics(self.time, self.joint_angles, self.head_speed,
-                                    self.forcing_power, threshold)
-
-    def plot(self, axes=None):
-        """Plot the joint angles phi_1, phi_mid, phi_{N-1} (imports matplotlib lazily)."""
-        from multileg_ros.core import plotting
-        return plotting.plot_joint_angles(self, axes=axes)
+warnings.warn('multileg_ros.core.runs has moved to '
+              'multileg_ros.core.results',
+              DeprecationWarning, stacklevel=2)

@@ -15,10 +15,7 @@ from multileg_ros.core.model import ChainParameters, finite_float
 
 __all__ = ['GAIT_PARAMETERS', 'BODY_PARAMETERS', 'PARAMETERS', 'ALIASES', 'canonical',
            'parse_values', 'parse_axis', 'parse_assignment', 'study_point', 'default_value',
-           'parameter_help', 'FLOQUET_STEPS_PER_PERIOD']
-
-#: RK4 steps per forcing period of every study's Floquet analysis.
-FLOQUET_STEPS_PER_PERIOD = 600
+           'parameter_help', 'resolve_parameter', 'require_continuous']
 
 GAIT_PARAMETERS = ('phase_lag', 'period', 'amplitude', 'offset')
 BODY_PARAMETERS = ('spring_stiffness', 'damper_coefficient', 'drag_along', 'drag_across',
@@ -44,6 +41,14 @@ def canonical(name):
                          f'{", ".join(PARAMETERS)}')
     if name not in PARAMETERS:
         raise ValueError(f'unknown parameter {name!r}; choose from {", ".join(PARAMETERS)}')
+    return name
+
+
+def require_continuous(name):
+    """Refuse ``n_links`` where a root or a branch needs a continuous parameter."""
+    if name == 'n_links':
+        raise ValueError('n_links is a whole number: a crossing, boundary or branch needs a '
+                         'continuous parameter (use multileg sweep over n_links)')
     return name
 
 
@@ -152,3 +157,31 @@ def study_point(gait_name, values, body=None):
     return body, gaits.WaveGait(name=gait_name if signed_like_the_gait else f'lag {lag:+.3f}', **{
         'amplitude': gaits.PAPER_AMPLITUDE, 'offset': gaits.PAPER_OFFSET,
         'period': gaits.PAPER_PERIOD, **wave})
+
+
+def resolve_parameter(name, chosen):
+    """``(name, True)`` when ``name`` is a parameter of the controller class ``chosen`` (a
+    :class:`~multileg_ros.core.controllers.Controller` subclass: its own name, or a study
+    alias of one), ``(canonical name, False)`` for a body parameter in the study vocabulary
+    (``k``, ``c_y`` ...).
+
+    Raises
+    ------
+    ValueError
+        For a name of neither, or of a gait parameter the controller does not have.
+    """
+    name = name.strip()
+    if name in chosen.parameters:
+        return name, True
+    try:
+        name = canonical(name)
+    except ValueError:
+        raise ValueError(f'unknown parameter {name!r}: {chosen.__name__} has '
+                         f'{", ".join(chosen.parameters) or "none"}, the body '
+                         f'{", ".join(BODY_PARAMETERS)}') from None
+    if name in chosen.parameters:
+        return name, True
+    if name not in BODY_PARAMETERS:
+        raise ValueError(f'{name} is a gait parameter; {chosen.__name__} has '
+                         + (', '.join(chosen.parameters) or 'none'))
+    return name, False

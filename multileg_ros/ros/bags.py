@@ -13,10 +13,10 @@ import yaml
 
 from multileg_ros.core import model
 from multileg_ros.core.model import ChainParameters
-from multileg_ros.core.runs import SimulationResult
+from multileg_ros.core.results import SimulationResult
 from multileg_ros.ros.stamps import time_ns_of, yaw_of
 
-__all__ = ['BagError', 'RecordedRun', 'read_run', 'TOPIC_TYPES', 'LABEL_KEY']
+__all__ = ['BagError', 'read_run', 'TOPIC_TYPES', 'LABEL_KEY']
 
 LABEL_KEY = 'multileg_ros.label'
 TOPIC_TYPES = {
@@ -32,11 +32,6 @@ REQUIRED_TOPICS = ('joint_states', 'head_pose', 'head_twist')
 
 class BagError(Exception):
     """A bag that cannot be analysed; the message says why in one line."""
-
-
-#: A run read from a bag: a :class:`~multileg_ros.core.simulation.SimulationResult` whose
-#: ``gait_name`` is the recorder's label and whose ``settings`` name the bag.
-RecordedRun = SimulationResult
 
 
 def _typestore():

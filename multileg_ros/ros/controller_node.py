@@ -6,7 +6,7 @@ The controller (a :class:`multileg_ros.core.controllers.Controller`) sees each s
 and ``head_twist`` of one stamp; its parameters are node parameters.  In lock-step it answers
 each ``/clock`` tick of sim_node with the command computed from the state stamped at that
 tick, waiting for that state whichever of the messages comes first: the run is then the
-offline run of :func:`multileg_ros.core.controllers.run_controller`, number for number.
+offline run of :func:`multileg_ros.core.offline.run`, number for number.
 """
 
 from geometry_msgs.msg import PoseStamped, TwistStamped
@@ -16,8 +16,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from multileg_ros.core.controllers import (checked_command, ControllerError, load_controller,
-                                           steps_per_command)
+from multileg_ros.controller_loader import load_controller
+from multileg_ros.core.controllers import checked_command, ControllerError, steps_per_command
 from multileg_ros.ros import conversions, node_parameters
 # A controller drives sim_node as a gait does: its commands and ticks are offered alike.
 from multileg_ros.ros.gait_node import COMMAND_QOS, LOCK_STEP_CLOCK_QOS

@@ -21,7 +21,7 @@ from std_msgs.msg import ColorRGBA, Float64MultiArray, MultiArrayDimension
 from visualization_msgs.msg import Marker, MarkerArray
 
 from multileg_ros.core.controllers import BodyState
-from multileg_ros.core.simulator import validate_forces
+from multileg_ros.core.model import validate_forces
 from multileg_ros.ros.stamps import planar_quaternion, split_time_ns, time_ns_of, yaw_of
 
 __all__ = ['WORLD_FRAME', 'float_array', 'time_msg', 'time_ns_of', 'clock_msg',
@@ -132,7 +132,7 @@ def answered_time_ns(msg):
 
 def forces_from_msg(msg, n_links, max_force=math.inf):
     """Forces of a ``link_forces`` command; raises ``ValueError`` naming what is wrong
-    (:func:`multileg_ros.core.simulator.validate_forces`)."""
+    (:func:`multileg_ros.core.stepped_body.validate_forces`)."""
     return validate_forces(msg.data, n_links, max_force)
 
 

@@ -26,10 +26,9 @@ STEADY_CLOCK = Clock(clock_type=ClockType.STEADY_TIME)
 def publisher_without_event_handlers(node, msg_type, topic, qos):
     """``node.create_publisher`` without rclpy's default QoS-event handlers.
 
-    Each default handler is one more entity that the single-threaded executor adds to its
-    wait set at every turn: on sim_node they were 16 of its entities and 55 of the 130 us
-    that one turn took.  A subscriber with an incompatible QoS still hears of it from its
-    own side.
+    Each default handler is one more entity for the executor to wait on, for events these
+    publishers have no use for.  A subscriber with an incompatible QoS still hears of it from
+    its own side.
     """
     try:
         from rclpy.event_handler import PublisherEventCallbacks
@@ -139,6 +138,9 @@ class StopRequest:
 
 def run_nodes(node_classes, args=None, until=None):
     """Run nodes in this process on one executor until SIGINT, SIGTERM or ``until(nodes)``.
+
+    ``node_classes`` are node classes, or callables that make a node (their ``NODE_NAME``
+    names them in an error), called in order once ROS is initialised.
 
     A node that cannot start (bad parameters, missing configuration) is reported in one line
     on stderr with exit status 2; a normal end, SIGINT and SIGTERM give 0.  This is a

@@ -20,8 +20,9 @@ from multileg_ros.ros.interfaces import (create_publishers, PUBLISHES, ServiceSp
 from multileg_ros.ros.node_main import PolledCallbackGroup, run_node, STEADY_CLOCK, take_held
 from multileg_ros.ros.node_parameters import ParameterSpec
 from multileg_ros.ros.urdf import chain_urdf, joint_names, link_names
-from multileg_ros.core.simulator import ChainSimulator
-from multileg_ros.core.stepping import Event, LOCK_STEP_RETRY_WALL, rate_problem, RunSchedule
+from multileg_ros.core.stepped_body import ChainSimulator
+from multileg_ros.core.time_rule import time_roles
+from multileg_ros.core.run_schedule import Event, LOCK_STEP_RETRY_WALL, rate_problem, RunSchedule
 
 NODE_NAME = 'sim_node'
 # Transient-local: a recorder whose reader matches a moment late still gets the first states.
@@ -30,8 +31,8 @@ STATE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
 # The newest command is the one that counts: a reader of depth 1.
 COMMAND_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 # A late subscriber (a lock-step gait_node) still gets the current time.  Deeper than one:
-# in lock-step the next tick follows the gait's answer at once, and a reliable writer of
-# depth 1 replaced ticks that a busy recorder had not yet acknowledged (6 of 12 001 lost).
+# in lock-step the next tick follows the gait's answer at once, and a reliable writer keeps
+# only its depth of ticks for a reader that has not acknowledged them yet (a busy recorder).
 CLOCK_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # As robot_state_publisher offers it: every later subscriber gets the description.
@@ -156,8 +157,10 @@ class SimNode(Node):
             values['command_timeout'], values['real_time_factor'], values['lock_step'],
             values['steps_per_command'])
         self.lock_step = values['lock_step']
-        self.owns_time = (self.lock_step or values['publish_clock']
-                          or values['real_time_factor'] != 1.0)
+        # The launcher decides lock-step; sim_node on its own at 0 runs as fast as possible.
+        self.owns_time = time_roles(values['real_time_factor'], self.lock_step,
+                                    publish_clock=values['publish_clock'],
+                                    driven=False).sim_publishes_clock
         self.joint_names = joint_names(params.n_links)
         self.frame_id = values['frame_id']
 
