@@ -317,15 +317,75 @@ def bench_sweep_command():
         now, 's', target=5, note='the code before the kernel, run now')
 
 
-def ros_environment(domain_id, executor='single'):
-    """The nodes' environment; ``executor`` chooses their executor (``single``, the nodes'
-    own, or rclpy's experimental ``events``, for the side-by-side rows)."""
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), MULTILEG_ROS_EXECUTOR=executor)
+def ros_environment(domain_id, executor=None):
+    """The nodes' environment; ``executor`` chooses their executor (``None``: the nodes' own;
+    ``single`` rclpy's single-threaded one, ``events`` its experimental events executor, for
+    the side-by-side rows)."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
+    if executor is not None:
+        env['MULTILEG_ROS_EXECUTOR'] = executor
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     return env
 
 
-EXECUTORS = ('single', 'events')
+# The nodes' own executor, then rclpy's two, side by side.
+EXECUTORS = (None, 'single', 'events')
+# Another checkout whose nodes run beside this one's (--compare-with), or None.
+COMPARED_TREE = None
+
+
+def node_command(executable, tree=None):
+    """The command that starts a console script of this checkout's package, or with ``tree``
+    of another checkout (benchmarks/tree_runner.py)."""
+    if tree is None:
+        return [str(BIN / executable)]
+    return [sys.executable, str(Path(__file__).parent / 'tree_runner.py'), str(tree),
+            f'multileg_ros.ros.{executable}']
+
+
+def executor_name(executor, tree=None):
+    """The name of a row's executor column."""
+    if tree is not None:
+        return 'code before'
+    return executor or 'wait set (nodes\')'
+
+
+def medians(measure, runs=3):
+    """The median of ``runs`` results of ``measure()`` (each a float or a tuple whose first
+    entry is the float), with the results: ``(median, [values], the median run's result)``."""
+    results = [measure() for _ in range(runs)]
+    values = [r[0] if isinstance(r, tuple) else r for r in results]
+    middle = sorted(range(runs), key=values.__getitem__)[runs // 2]
+    return values[middle], values, results[middle]
+
+
+def lock_step_floor(mode, bare=False, steps=3000):
+    """benchmarks/lock_step_floor.py in ``mode`` (``two`` processes or ``one``): its JSON."""
+    command = [sys.executable, str(Path(__file__).parent / 'lock_step_floor.py'), mode,
+               str(steps)] + (['--bare'] if bare else [])
+    run = subprocess.run(command, env=ros_environment(96), capture_output=True, text=True,
+                         timeout=300)
+    if run.returncode != 0:
+        raise RuntimeError(f'{" ".join(command)}: exit {run.returncode}\n{run.stderr[-2000:]}')
+    return json.loads(run.stdout.strip().splitlines()[-1])
+
+
+def bench_lock_step_floor():
+    """The floor of lock-step: its own traffic, no physics, no executor, medians of 3; the
+    real-time factors by arrival at a listener in another process."""
+    floors = {}
+    for mode, label in (('two', '2 processes'), ('one', 'one process')):
+        factor, values, _ = medians(lambda: (lock_step_floor(mode)[
+            'real_time_factor_by_arrival'],))
+        floors[mode] = factor
+        row(f'floor lock-step, {label}', '', None, factor, 'x', note=(
+            'tick + command + the states, markers and applied_forces of a step, wait sets '
+            f'built once; real-time factor by arrival ({min(values):.3g} ... '
+            f'{max(values):.3g})'))
+        trip, values, _ = medians(lambda: (lock_step_floor(mode, bare=True)['round_trip_us'],))
+        row(f'  bare round trip, {label}', '', None, trip, 'us', note=(
+            f'the tick and the command alone ({min(values):.3g} ... {max(values):.3g})'))
+    return floors
 
 
 def run_with_listener(domain_id, command, env, timeout=900):
@@ -347,10 +407,10 @@ def arrival_real_time_factor(domain_id, command, env, duration):
     return duration / (heard['last'] - heard['first']), heard['counts'], run
 
 
-def free_running_sim_node(duration, n_links, *parameters):
+def free_running_sim_node(duration, n_links, *parameters, tree=None):
     """The command of a sim_node as fast as it goes for ``duration`` simulated seconds, its
     first state held until the listener subscribes; ``parameters`` as ``name:=value``."""
-    command = [str(BIN / 'sim_node'), '--ros-args']
+    command = node_command('sim_node', tree) + ['--ros-args']
     for parameter in ('real_time_factor:=0.0', f'duration:={duration}', f'n_links:={n_links}',
                       'wait_for_subscribers:=1', *parameters):
         command += ['-p', parameter]
@@ -369,42 +429,60 @@ def arrived(counts, duration, marker_rate=0.0):
 LISTENED_STATES = '[joint_states, head_pose, head_twist, /clock]'
 
 
-def bench_lock_step(duration, executor):
-    """sim_node + gait_node in lock-step, one command per 0.01 step, as fast as they go."""
+def lock_step_factors(duration, executor, tree=None):
+    """One lock-step run of sim_node and gait_node in two processes, one of walk: their
+    real-time factors by arrival, and the arrival counts of each."""
     env = ros_environment(90, executor)
-    gait = subprocess.Popen([str(BIN / 'gait_node'), '--ros-args', '-p', 'gait:=direct',
-                             '-p', 'lock_step:=true'], env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
+    gait = subprocess.Popen(node_command('gait_node', tree) + [
+        '--ros-args', '-p', 'gait:=direct', '-p', 'lock_step:=true'], env=env,
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        factor, counts, _ = arrival_real_time_factor(
-            90, [str(BIN / 'sim_node'), '--ros-args', '-p', 'lock_step:=true', '-p',
-                 f'duration:={duration}', '-p', 'wait_for_subscribers:=1', '-p',
-                 f'wait_for_topics:={LISTENED_STATES}'], env, duration)
+        two, two_counts, _ = arrival_real_time_factor(
+            90, node_command('sim_node', tree) + [
+                '--ros-args', '-p', 'lock_step:=true', '-p', f'duration:={duration}', '-p',
+                'wait_for_subscribers:=1', '-p', f'wait_for_topics:={LISTENED_STATES}'],
+            env, duration)
     finally:
         gait.send_signal(2)
         gait.wait(10)
-    row('sim_node + gait_node lock-step, 2 processes', executor, None, factor, 'x', factor,
-        25, note='real-time factor by arrival, N = 10, 0.01 per command; '
-                 + arrived(counts, duration))
     with tempfile.NamedTemporaryFile('w', suffix='.yaml') as params:
         params.write(f'sim_node:\n  ros__parameters:\n    lock_step: true\n    duration: '
                      f'{duration}\n    wait_for_subscribers: 1\n    wait_for_topics: '
                      f'{LISTENED_STATES}\ngait_node:\n'
                      '  ros__parameters:\n    lock_step: true\n    gait: direct\n')
         params.flush()
-        factor, counts, _ = arrival_real_time_factor(
-            92, [str(BIN / 'walk'), '--ros-args', '--params-file', params.name],
+        one, one_counts, _ = arrival_real_time_factor(
+            92, node_command('walk', tree) + ['--ros-args', '--params-file', params.name],
             ros_environment(92, executor), duration)
-    row('  the same in one process (walk)', executor, None, factor, 'x', factor, 25,
-        note=arrived(counts, duration))
+    return two, one, two_counts, one_counts
 
 
-def bench_fast_mode(duration, n_links, target, executor):
-    factor, counts, _ = arrival_real_time_factor(
-        93, free_running_sim_node(duration, n_links), ros_environment(93, executor), duration)
-    row(f'sim_node free-running, N = {n_links}, 100 Hz out', executor, None, factor, 'x',
-        factor, target, note=f'real-time factor by arrival, step 0.01; '
-                             f'{arrived(counts, duration)}')
+def bench_lock_step(duration, executor, floors, tree=None):
+    """sim_node + gait_node in lock-step, one command per 0.01 step, as fast as they go, in
+    two processes and in one (walk), medians of 3, and each as a fraction of its floor."""
+    runs = [lock_step_factors(duration, executor, tree) for _ in range(3)]
+    name = executor_name(executor, tree)
+    for index, (label, mode) in enumerate((('2 processes', 'two'), ('one process (walk)',
+                                                                    'one'))):
+        values = sorted(run[index] for run in runs)
+        counts = runs[0][2 + index]
+        factor = values[1]
+        row(f'lock-step, {label}', name, None, factor, 'x', note=(
+            f'real-time factor by arrival, N = 10, 0.01 per command, median of 3 '
+            f'({values[0]:.3g} ... {values[2]:.3g}); {arrived(counts, duration)}'))
+        row('  the same, a fraction of its floor', f'floor {floors[mode]:.3g}',
+            floors[mode], factor, 'x', factor / floors[mode], 0.8)
+
+
+def bench_fast_mode(duration, n_links, target, executor, tree=None):
+    factor, values, (_, counts, _) = medians(lambda: arrival_real_time_factor(
+        93, free_running_sim_node(duration, n_links, tree=tree),
+        ros_environment(93, executor), duration))
+    row(f'sim_node free-running, N = {n_links}, 100 Hz out', executor_name(executor, tree),
+        None, factor, 'x', factor, target, note=(
+            f'real-time factor by arrival, step 0.01, median of 3 ({min(values):.3g} ... '
+            f'{max(values):.3g}); {arrived(counts, duration)}'))
+    return factor
 
 
 def start_listener(domain_id):
@@ -485,14 +563,15 @@ def publish_floor(n_links, domain_id):
     return costs
 
 
-def bench_long_bodies(executor):
+def bench_long_bodies(executor, tree=None):
     """sim_node free-running (real-time factor 0) at N = 400 and 1000, 100 states and 10
     marker arrays per simulated second, a listener on every topic in another process: the
-    real-time factor by arrival, and the floor (RK4 alone, one publish of each message)."""
+    real-time factor by arrival, as a fraction of the floor (RK4 alone, one publish of each
+    message) measured in the same run."""
     from multileg_ros.core.stepped_body import ChainSimulator
     from multileg_ros.ros.conversions import joint_state_serializer
     from multileg_ros.ros.urdf import joint_names
-    for n_links, duration, target, domain_id in ((400, 60.0, 60, 94), (1000, 30.0, 30, 95)):
+    for n_links, duration, domain_id in ((400, 60.0, 94), (1000, 30.0, 95)):
         sim = ChainSimulator(ChainParameters(n_links=n_links), 0.01)
         sim.advance(10)
         rk4_ms = median_time(lambda: sim.advance(100), 5) * 1e3
@@ -515,22 +594,22 @@ def bench_long_bodies(executor):
         row(f'floor {label}: publish pose, twist, clock', 'messages (before)',
             sum(costs[f'{t} (message)'] for t in small), sum(costs[t] for t in small), 'us',
             note='the three together')
-        factors = []
-        for _ in range(3):
-            factor, counts, run = arrival_real_time_factor(
-                domain_id, free_running_sim_node(duration, n_links, 'marker_rate:=10.0'),
-                ros_environment(domain_id, executor), duration)
-            factors.append(factor)
-        factor = statistics.median(factors)
+        factor, factors, (_, counts, run) = medians(lambda: arrival_real_time_factor(
+            domain_id, free_running_sim_node(duration, n_links, 'marker_rate:=10.0', tree=tree),
+            ros_environment(domain_id, executor), duration))
+        floor = 1e3 / per_second_ms
         row(f'sim_node N = {n_links}, a listener on every topic', 'floor: RK4 + publishes',
-            1e3 / per_second_ms, factor, 'x', factor, target,
-            note=f'real-time factor by arrival ({executor}), median of 3 runs of {duration:g} s '
-                 f'({min(factors):.1f} ... {max(factors):.1f}); arrived (last run): '
+            floor, factor, 'x', factor / floor,
+            note=f'real-time factor by arrival ({executor_name(executor, tree)}), median of 3 '
+                 f'runs of {duration:g} s ({min(factors):.1f} ... {max(factors):.1f}), a '
+                 f'fraction of the floor; arrived (median run): '
                  f'{arrived(counts, duration, 10.0)}; sim_node exit {run.returncode}')
 
 
-def bench_publish_jitter(seconds, executor):
-    """99th percentile of |receive interval - 1 ms| of joint_states at 1 kHz, real time."""
+def publish_jitter(seconds, executor, tree=None):
+    """99th percentile and median of |receive interval - 1 ms| [ms] of joint_states at
+    1 kHz, real time, at a probe on rclpy's single-threaded executor (the same probe for
+    every row); and the number of intervals."""
     import rclpy
     from rclpy.context import Context
     from rclpy.node import Node
@@ -538,12 +617,11 @@ def bench_publish_jitter(seconds, executor):
     from geometry_msgs.msg import PoseStamped, TwistStamped
     from sensor_msgs.msg import JointState
     from multileg_ros.ros.node_main import make_executor
-    sim = subprocess.Popen([str(BIN / 'sim_node'), '--ros-args', '-p',
-                            'integration_step:=0.001', '-p', 'publish_rate:=1000.0', '-p',
-                            f'duration:={seconds + 2}', '-p', 'wait_for_subscribers:=1', '-p',
-                            'wait_for_topics:=[joint_states, head_pose, head_twist]'],
-                           env=ros_environment(91, executor), stdout=subprocess.DEVNULL,
-                           stderr=subprocess.DEVNULL)
+    sim = subprocess.Popen(node_command('sim_node', tree) + [
+        '--ros-args', '-p', 'integration_step:=0.001', '-p', 'publish_rate:=1000.0', '-p',
+        f'duration:={seconds + 2}', '-p', 'wait_for_subscribers:=1', '-p',
+        'wait_for_topics:=[joint_states, head_pose, head_twist]'],
+        env=ros_environment(91, executor), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     context = Context()
     rclpy.init(context=context, domain_id=91)
     arrivals = []
@@ -555,7 +633,7 @@ def bench_publish_jitter(seconds, executor):
         # sim_node starts once each state topic has a subscriber.
         node.create_subscription(PoseStamped, 'head_pose', lambda _: None, qos)
         node.create_subscription(TwistStamped, 'head_twist', lambda _: None, qos)
-        probe = make_executor(context)
+        probe = make_executor(context, 'single')
         probe.add_node(node)
         deadline = time.monotonic() + seconds + 30
         while sim.poll() is None and time.monotonic() < deadline:
@@ -565,10 +643,17 @@ def bench_publish_jitter(seconds, executor):
         sim.wait(10)
         context.try_shutdown()
     error_ms = np.abs(np.diff(np.array(arrivals[200:])) - 1e-3) * 1e3
-    p99 = float(np.percentile(error_ms, 99))
-    row('sim_node real time, 1 kHz joint_states', executor, None, p99, 'ms', p99, 1.0,
-        at_most=True, note=f'p99 |interval - 1 ms| over {len(error_ms)} intervals '
-                           f'(median {np.median(error_ms):.3f} ms)')
+    return float(np.percentile(error_ms, 99)), float(np.median(error_ms)), len(error_ms)
+
+
+def bench_publish_jitter(seconds, executor, tree=None):
+    p99, values, (_, median, count) = medians(lambda: publish_jitter(seconds, executor, tree))
+    row('sim_node real time, 1 kHz joint_states', executor_name(executor, tree), None, p99,
+        'ms', p99, 1.0, at_most=True, note=(
+            f'p99 |interval - 1 ms| over {count} intervals, median of 3 runs '
+            f'({min(values):.3f} ... {max(values):.3f}; median interval error '
+            f'{median:.3f} ms)'))
+    return p99
 
 
 def cpu_seconds(pid):
@@ -669,6 +754,30 @@ def bench_animate():
                             'included')
 
 
+def bench_node_rows(args, long_bodies=True):
+    """The floor, then lock-step, free running and the 1 kHz jitter: the nodes' own
+    executor, rclpy's two beside it, and with ``--compare-with`` the other checkout's nodes;
+    each row a median of 3, the free-running and 1 kHz rows against the other checkout's."""
+    floors = bench_lock_step_floor()
+    duration = 60.0 if args.full else 20.0
+    cases = [(executor, None) for executor in EXECUTORS]
+    if args.compare_with is not None:
+        cases.append((None, args.compare_with.resolve()))
+    fast, jitter = {}, {}
+    for executor, tree in cases:
+        bench_lock_step(duration, executor, floors, tree)
+        fast[executor, tree] = bench_fast_mode(60.0, 10, 50, executor, tree)
+        if long_bodies:
+            bench_long_bodies(executor, tree)
+        jitter[executor, tree] = bench_publish_jitter(10.0, executor, tree)
+    if args.compare_with is not None:
+        before = (None, args.compare_with.resolve())
+        row('sim_node free-running, N = 10: against before', 'code before', fast[before],
+            fast[None, None], 'x', fast[None, None] / fast[before], 0.95)
+        row('1 kHz p99: against before', 'code before', jitter[before], jitter[None, None],
+            'ms', jitter[None, None] / jitter[before], 1.05, at_most=True)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--full', action='store_true',
@@ -685,6 +794,11 @@ def main():
     parser.add_argument('--first-start-only', action='store_true',
                         help='only the first-start rows (multileg reproduce and sim_node, '
                              'cold and warm)')
+    parser.add_argument('--lock-step-only', action='store_true',
+                        help='only the floor and the lock-step, free-running and 1 kHz rows')
+    parser.add_argument('--compare-with', metavar='TREE', type=Path,
+                        help='another checkout of this package (a git worktree of an older '
+                             'commit): its nodes run beside these, row for row')
     args = parser.parse_args()
     print(f'machine: {os.cpu_count()} cores, {platform.machine()}, Python '
           f'{platform.python_version()}; numpy {np.__version__}, scipy {scipy.__version__}, '
@@ -709,6 +823,9 @@ def main():
         bench_reproduce_process()
         bench_sim_node_first_start()
         return
+    if args.lock_step_only:
+        bench_node_rows(args, long_bodies=False)
+        return
     if not args.ros_only:
         bench_rhs(args.quick)
         bench_reproduction_integration(args.full)
@@ -718,12 +835,7 @@ def main():
         bench_closed_loop()
     if not args.no_ros:
         bench_sim_node_first_start()
-        # The nodes' executor, then rclpy's experimental events executor for comparison.
-        for executor in EXECUTORS:
-            bench_lock_step(60.0 if args.full else 20.0, executor)
-            bench_fast_mode(60.0, 10, 50, executor)
-            bench_long_bodies(executor)
-            bench_publish_jitter(10.0, executor)
+        bench_node_rows(args)
         bench_flood()
         bench_animate()
     print('  (ratios: baseline / project; medians of alternating pairs where repeated)')

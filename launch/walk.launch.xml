@@ -27,9 +27,11 @@
        whatever simulated instants its timer happens to see, and the physics would depend on
        the machine's speed. -->
   <let name="run_lock_step" value="$(eval '&quot;$(var lock_step)&quot;.lower() == &quot;true&quot; or float(&quot;$(var real_time_factor)&quot;) == 0.0')"/>
-  <!-- sim_node owns time (publishes /clock) in lock-step and at any real-time factor but 1:
-       then the gait and the recorder follow it. -->
+  <!-- The time rule (multileg_ros.core.time_rule): sim_node owns time (publishes /clock) in
+       lock-step and at any real-time factor but 1; then the recorder follows it, and so does
+       the gait or controller unless it is lock-step (it answers each tick at its time). -->
   <let name="follow_sim_time" value="$(eval '&quot;$(var use_sim_time)&quot;.lower() == &quot;true&quot; or &quot;$(var run_lock_step)&quot; == &quot;True&quot; or float(&quot;$(var real_time_factor)&quot;) != 1.0')"/>
+  <let name="driver_follows_sim_time" value="$(eval '&quot;$(var use_sim_time)&quot;.lower() == &quot;true&quot; or (&quot;$(var run_lock_step)&quot; != &quot;True&quot; and float(&quot;$(var real_time_factor)&quot;) != 1.0)')"/>
 
   <!-- With record, sim_node holds its first state until the recorder listens. -->
   <let name="subscribers_to_wait_for" value="0"/>
@@ -52,7 +54,7 @@
     <param name="gait" value="$(var gait)"/>
     <param name="n_links" value="$(var n_links)"/>
     <param name="lock_step" value="$(var run_lock_step)"/>
-    <param name="use_sim_time" value="$(var follow_sim_time)"/>
+    <param name="use_sim_time" value="$(var driver_follows_sim_time)"/>
   </node>
 
   <node pkg="multileg_ros" exec="controller_node" name="controller_node" output="screen"
@@ -61,7 +63,7 @@
     <param name="controller" value="$(var controller)"/>
     <param name="n_links" value="$(var n_links)"/>
     <param name="lock_step" value="$(var run_lock_step)"/>
-    <param name="use_sim_time" value="$(var follow_sim_time)"/>
+    <param name="use_sim_time" value="$(var driver_follows_sim_time)"/>
   </node>
 
   <node pkg="multileg_ros" exec="bag_recorder" name="bag_recorder" output="screen"

@@ -108,11 +108,13 @@ def test_publishers_without_event_handlers_with_and_without_rclpy_event_handler(
 @pytest.mark.nodes
 def test_no_executor_beyond_humbles_is_needed(monkeypatch, ros_context):
     from multileg_ros.ros import node_main
+    from multileg_ros.ros.wait_set_executor import WaitSetExecutor
     from rclpy.executors import SingleThreadedExecutor
     monkeypatch.setitem(sys.modules, 'rclpy.experimental', None)
     assert isinstance(node_main.make_executor(ros_context, 'events'), SingleThreadedExecutor)
-    assert isinstance(node_main.make_executor(ros_context), SingleThreadedExecutor)
-    with pytest.raises(ValueError, match='must be single or events'):
+    assert isinstance(node_main.make_executor(ros_context, 'single'), SingleThreadedExecutor)
+    assert isinstance(node_main.make_executor(ros_context), WaitSetExecutor)
+    with pytest.raises(ValueError, match='must be one of wait-set, single, events'):
         node_main.make_executor(ros_context, 'multi')
 
 

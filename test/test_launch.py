@@ -192,8 +192,8 @@ def test_every_combination_follows_the_time_rule_of_the_core(launch, controller)
                 case = (real_time_factor, lock_step, use_sim_time)
                 assert sim['lock_step'] is nodes[driver]['lock_step'] is roles.lock_step, case
                 assert sim['use_sim_time'] is roles.sim_follows_clock, case
-                assert (nodes[driver]['use_sim_time'] is nodes['bag_recorder']['use_sim_time']
-                        is roles.others_follow_clock), case
+                assert nodes[driver]['use_sim_time'] is roles.driver_follows_clock, case
+                assert nodes['bag_recorder']['use_sim_time'] is roles.others_follow_clock, case
                 # sim_node's own reading of its parameters publishes /clock where the rule
                 # says it does.
                 assert time_roles(sim['real_time_factor'], sim['lock_step'],
@@ -211,7 +211,8 @@ def test_a_controller_runs_in_place_of_the_gait(launch):
     controller = nodes['controller_node']
     assert controller['controller'] == spec
     assert controller['lock_step'] is nodes['sim_node']['lock_step'] is True
-    assert controller['use_sim_time'] is True
+    # In lock-step the controller answers each tick at the tick's time (the time rule).
+    assert controller['use_sim_time'] is False
     assert 'controller_node' not in launched_nodes(launch)
 
 

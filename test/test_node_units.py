@@ -353,3 +353,35 @@ def test_serialized_states_are_the_messages_they_stand_for(n_links):
     assert len(cases[2][0]) > 48 * n_links  # both markers' points are in the bytes
     assert isinstance(deserialize_message(cases[0][0], JointState), JointState)
     assert len(deserialize_message(cases[2][0], MarkerArray).markers[1].points) == n_links + 1
+
+
+@pytest.mark.quick
+def test_a_command_read_where_it_lies_is_the_deserialized_command():
+    """sim_node reads a link_forces command from its CDR bytes without deserializing it: the
+    same forces and answered tick as rclpy's deserializer gives, for any dimensions, labels
+    and lengths; bytes it cannot read so go to the deserializer, which names the fault."""
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+    rng = np.random.default_rng(5)
+    for _ in range(500):
+        msg = Float64MultiArray()
+        msg.layout.dim = [MultiArrayDimension(
+            label=''.join(map(chr, rng.integers(32, 0x2FF, rng.integers(0, 12))))
+            + (f'@{rng.integers(0, 10 ** 13)}' if rng.random() < 0.5 else ''),
+            size=int(rng.integers(0, 99)), stride=int(rng.integers(0, 99)))
+            for _ in range(rng.integers(0, 4))]
+        msg.layout.data_offset = int(rng.integers(0, 5))
+        msg.data = rng.normal(size=rng.integers(0, 12)).tolist()
+        raw = serialize_message(msg)
+        data, label = conversions.read_float64_multi_array(raw)
+        np.testing.assert_array_equal(data, msg.data)
+        expected = conversions.answered_time_ns(msg)
+        assert conversions.command_from_serialized(raw, len(msg.data))[1] == expected
+        assert (label is None) == (not msg.layout.dim)
+    good = serialize_message(conversions.forces_msg([1.1] * 10, answers_ns=20_000_000))
+    forces, answered = conversions.command_from_serialized(good, 10)
+    assert answered == 20_000_000 and np.array_equal(forces, np.full(10, 1.1))
+    for broken in (good[:30], b'\x00\x01\x00\x00' + b'\xff' * 8, good[:2]):
+        assert conversions.read_float64_multi_array(broken) is None
+        with pytest.raises(ValueError, match='not a Float64MultiArray'):
+            conversions.command_from_serialized(broken, 10)

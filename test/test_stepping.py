@@ -199,7 +199,9 @@ def test_the_time_rule():
     from multileg_ros.core.time_rule import time_roles
     assert time_roles(0.0) == time_roles(1.0, lock_step=True) == time_roles(
         0.0, lock_step=True) == time_roles(0.0, driven=False, lock_step=True)
-    assert time_roles(0.0).lock_step and time_roles(0.0).sim_publishes_clock
+    lock_step = time_roles(0.0)
+    assert lock_step.lock_step and lock_step.sim_publishes_clock
+    assert lock_step.others_follow_clock and not lock_step.driver_follows_clock
     alone = time_roles(0.0, driven=False)
     assert not alone.lock_step and alone.sim_publishes_clock and alone.others_follow_clock
     wall = time_roles(1.0)
@@ -207,6 +209,7 @@ def test_the_time_rule():
     assert time_roles(1.0, publish_clock=True).others_follow_clock
     fast = time_roles(5.0)
     assert not fast.lock_step and fast.sim_publishes_clock and fast.others_follow_clock
+    assert fast.driver_follows_clock
     asked = time_roles(1.0, use_sim_time=True)
-    assert asked.sim_follows_clock and asked.others_follow_clock
+    assert asked.sim_follows_clock and asked.others_follow_clock and asked.driver_follows_clock
     assert not asked.sim_publishes_clock

@@ -31,7 +31,7 @@ def sim_and_gait(gait, duration, real_time_factor, lock_step, n_links, perturbat
                       'perturbation': float(perturbation)}
     sim_parameters.update(extra_sim_parameters or {})
     gait_parameters = {'gait': gait, 'n_links': n_links, 'lock_step': roles.lock_step,
-                       'use_sim_time': roles.others_follow_clock}
+                       'use_sim_time': roles.driver_follows_clock}
     if 'integration_step' in sim_parameters:
         gait_parameters['publish_rate'] = 1.0 / sim_parameters['integration_step']
     if one_process:

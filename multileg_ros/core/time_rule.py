@@ -2,12 +2,13 @@
 the launch file follow.
 
 sim_node publishes ``/clock`` (it owns time) in lock-step, at any real-time factor but 1, and
-when asked to (``publish_clock``); the other nodes of the run (the gait or controller that
-drives the body, a recorder) then follow ``/clock`` (``use_sim_time``), as they do whenever
-``use_sim_time`` is asked for.  A run with a driver at real-time factor 0 is lock-step: free
-running, the driver would sample its wave at whatever simulated instants its timer happens to
-see, and the run's physics would depend on the machine's speed.  sim_node on its own at 0
-runs as fast as possible.
+when asked to (``publish_clock``); the other nodes of the run (a recorder, a viewer) then
+follow ``/clock`` (``use_sim_time``), as they do whenever ``use_sim_time`` is asked for.  The
+driver (the gait or controller) follows it too, except in lock-step, where it answers each
+tick at the tick's own time and its clock has nothing to do.  A run with a driver at
+real-time factor 0 is lock-step: free running, the driver would sample its wave at whatever
+simulated instants its timer happens to see, and the run's physics would depend on the
+machine's speed.  sim_node on its own at 0 runs as fast as possible.
 """
 
 from dataclasses import dataclass
@@ -27,13 +28,16 @@ class TimeRoles:
         sim_node publishes ``/clock``.
     sim_follows_clock : bool
         sim_node's own ROS clock is ``/clock`` (``use_sim_time`` asked for).
+    driver_follows_clock : bool
+        The gait or controller runs on ``/clock``.
     others_follow_clock : bool
-        The driver, a recorder and any other node of the run follow ``/clock``.
+        A recorder and any other node of the run follow ``/clock``.
     """
 
     lock_step: bool
     sim_publishes_clock: bool
     sim_follows_clock: bool
+    driver_follows_clock: bool
     others_follow_clock: bool
 
 
@@ -56,4 +60,6 @@ def time_roles(real_time_factor=1.0, lock_step=False, use_sim_time=False,
     """
     lock = bool(lock_step) or (driven and real_time_factor == 0.0)
     publishes = lock or bool(publish_clock) or real_time_factor != 1.0
-    return TimeRoles(lock, publishes, bool(use_sim_time), publishes or bool(use_sim_time))
+    asked = bool(use_sim_time)
+    return TimeRoles(lock, publishes, asked, (publishes and not lock) or asked,
+                     publishes or asked)

@@ -23,7 +23,8 @@ from rosbags.typesys import get_typestore
 from multileg_ros.ros import node_parameters
 from multileg_ros.ros.bags import LABEL_KEY
 from multileg_ros.ros.distributions import bag_format, DISTRIBUTIONS, running_distribution
-from multileg_ros.ros.node_main import run_node, STEADY_CLOCK, take_held
+from multileg_ros.ros.node_main import (run_node, STEADY_CLOCK, subscription_without_event_handlers,
+                                        take_held)
 from multileg_ros.ros.node_parameters import ParameterSpec
 
 NODE_NAME = 'bag_recorder'
@@ -128,8 +129,8 @@ class BagRecorder(Node):
             if self.counts[topic] == 1:
                 self.get_logger().info(f'first message recorded on {topic}')
 
-        self.subscriptions_by_topic[topic] = self.create_subscription(
-            message_class(type_name), topic, write, _matching_qos(publishers), raw=True)
+        self.subscriptions_by_topic[topic] = subscription_without_event_handlers(
+            self, message_class(type_name), topic, write, _matching_qos(publishers), raw=True)
         self.waiting.remove(topic)
 
     def _write_received(self):

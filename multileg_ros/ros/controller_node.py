@@ -87,7 +87,7 @@ class ControllerNode(Node):
         if self.lock_step:
             self.pending_tick_ns = None
             self.skip_warned = False
-            topic_named(TOPICS, '/clock').subscribe(self, self._on_clock)
+            topic_named(TOPICS, '/clock').subscribe(self, self._on_clock, raw=True)
             self.timer = self.create_timer(0.01, self._answer_pending, clock=STEADY_CLOCK)
         else:
             self.timer = self.create_timer(self.controller.command_period, self._on_timer)
@@ -154,8 +154,8 @@ class ControllerNode(Node):
     def _publish(self, forces, answers_ns=None):
         self.publisher.publish(conversions.forces_msg(forces, self.command_msg, answers_ns))
 
-    def _on_clock(self, msg):
-        self.pending_tick_ns = conversions.time_ns_of(msg.clock)
+    def _on_clock(self, raw):
+        self.pending_tick_ns = conversions.clock_time_ns_from_serialized(raw)
         self._answer_pending()
 
     def _answer_pending(self):

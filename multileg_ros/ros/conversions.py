@@ -10,6 +10,7 @@ element.
 from array import array
 import functools
 import math
+import struct
 
 import numpy as np
 
@@ -123,8 +124,12 @@ def forces_msg(forces, msg=None, answers_ns=None):
 def answered_time_ns(msg):
     """The /clock time [ns] a ``link_forces`` command answers (:func:`forces_msg`), or
     ``None`` for a command that names none."""
-    if msg.layout.dim:
-        _, at, time_ns = msg.layout.dim[0].label.partition('@')
+    return _answered_time_ns(msg.layout.dim[0].label if msg.layout.dim else None)
+
+
+def _answered_time_ns(label):
+    if label is not None:
+        _, at, time_ns = label.partition('@')
         if at and time_ns.isdigit():
             return int(time_ns)
     return None
@@ -132,7 +137,7 @@ def answered_time_ns(msg):
 
 def forces_from_msg(msg, n_links, max_force=math.inf):
     """Forces of a ``link_forces`` command; raises ``ValueError`` naming what is wrong
-    (:func:`multileg_ros.core.stepped_body.validate_forces`)."""
+    (:func:`multileg_ros.core.model.validate_forces`)."""
     return validate_forces(msg.data, n_links, max_force)
 
 
@@ -140,18 +145,86 @@ def command_from_serialized(raw, n_links, max_force=math.inf):
     """The forces of a serialized ``link_forces`` command (a ``raw=True`` subscription's
     bytes) and the /clock time it answers (:func:`answered_time_ns`).
 
+    The bytes of a little-endian Float64MultiArray are read where they lie
+    (:func:`read_float64_multi_array`); any others go through rclpy's deserializer, which
+    names what is wrong with them.
+
     Raises
     ------
     ValueError
         When the bytes are no Float64MultiArray, or the forces are wrong (see
         :func:`forces_from_msg`).
     """
+    read = read_float64_multi_array(raw)
+    if read is not None:
+        data, label = read
+        return validate_forces(data, n_links, max_force), _answered_time_ns(label)
     from rclpy.serialization import deserialize_message
     try:
         msg = deserialize_message(raw, Float64MultiArray)
     except Exception as error:  # rmw raises its own kinds on malformed CDR
         raise ValueError(f'not a Float64MultiArray ({str(error).split(",")[0]})') from None
     return forces_from_msg(msg, n_links, max_force), answered_time_ns(msg)
+
+
+def clock_time_ns_from_serialized(raw):
+    """The time [ns] of a serialized ``rosgraph_msgs/Clock`` (a ``raw=True`` subscription's
+    bytes): read where it lies in little-endian CDR (``sec``, ``nanosec`` after the 4-byte
+    header), else deserialized."""
+    if len(raw) >= 12 and raw[0] == 0 and raw[1] == 1:
+        seconds, nanoseconds = _CLOCK.unpack_from(raw, 4)
+        return seconds * 1_000_000_000 + nanoseconds
+    from rclpy.serialization import deserialize_message
+    return time_ns_of(deserialize_message(raw, Clock).clock)
+
+
+_CLOCK = struct.Struct('<iI')
+_UINT32 = struct.Struct('<I')
+_MAX_DIMENSIONS = 64
+
+
+def read_float64_multi_array(raw):
+    """``(data, label of the first dimension or None)`` of the CDR bytes of a
+    ``std_msgs/Float64MultiArray``, read where they lie (``data`` a view of the bytes), or
+    ``None`` where the bytes are not that message in little-endian CDR, which the
+    deserializer then decides about.
+
+    The layout, each field aligned to its size from the end of the 4-byte encapsulation
+    header: the number of dimensions; per dimension its label (length with the closing NUL,
+    the UTF-8 bytes, the NUL), size and stride; ``data_offset``; the number of doubles, then
+    the doubles.
+    """
+    size = len(raw)
+    if size < 20 or raw[0] != 0 or raw[1] != 1:
+        return None
+    n_dims = _UINT32.unpack_from(raw, 4)[0]
+    if n_dims > _MAX_DIMENSIONS:
+        return None
+    position, label = 8, None
+    for dimension in range(n_dims):
+        if position + 4 > size:
+            return None
+        length = _UINT32.unpack_from(raw, position)[0]
+        position += 4
+        end = position + length
+        if length == 0 or end > size or raw[end - 1] != 0:
+            return None
+        if dimension == 0:
+            try:
+                label = bytes(raw[position:end - 1]).decode('utf-8')
+            except UnicodeDecodeError:
+                return None
+        position = 4 + -(-(end - 4) // 4) * 4 + 8  # aligned, then size and stride
+    position += 4  # data_offset
+    if position + 4 > size:
+        return None
+    count = _UINT32.unpack_from(raw, position)[0]
+    position += 4
+    if count:
+        position = 4 + -(-(position - 4) // 8) * 8
+    if position + 8 * count > size:
+        return None
+    return np.frombuffer(raw, '<f8', count, position), label
 
 
 @functools.lru_cache(maxsize=None)

@@ -85,7 +85,7 @@ class GaitNode(Node):
         self.published = 0
         if values['lock_step']:
             self.pending_clock_ns = None
-            topic_named(TOPICS, '/clock').subscribe(self, self._on_clock)
+            topic_named(TOPICS, '/clock').subscribe(self, self._on_clock, raw=True)
             self.timer = self.create_timer(0.01, self._answer_pending, clock=STEADY_CLOCK)
         else:
             self.timer = self.create_timer(1.0 / values['publish_rate'], self._on_timer)
@@ -124,8 +124,8 @@ class GaitNode(Node):
     def _on_timer(self):
         self.publish_at(self.get_clock().now().nanoseconds)
 
-    def _on_clock(self, msg):
-        self.pending_clock_ns = conversions.time_ns_of(msg.clock)
+    def _on_clock(self, raw):
+        self.pending_clock_ns = conversions.clock_time_ns_from_serialized(raw)
         self._answer_pending()
 
     def _answer_pending(self):

@@ -10,7 +10,8 @@ from dataclasses import dataclass
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
 
-from multileg_ros.ros.node_main import publisher_without_event_handlers
+from multileg_ros.ros.node_main import (publisher_without_event_handlers,
+                                        subscription_without_event_handlers)
 
 __all__ = ['TopicSpec', 'ServiceSpec', 'create_publishers', 'qos_text', 'topic_named', 'type_name',
            'PUBLISHES', 'SUBSCRIBES']
@@ -58,10 +59,11 @@ class TopicSpec:
         return self.direction == PUBLISHES
 
     def subscribe(self, node, callback, **options):
-        """The node's subscription of this topic (``options``: ``raw``, ``callback_group``)."""
+        """The node's subscription of this topic (``options``: ``raw``, ``callback_group``),
+        without rclpy's default QoS-event handlers."""
         assert not self.publishes, self.name
-        return node.create_subscription(self.message_type, self.name, callback, self.qos,
-                                        **options)
+        return subscription_without_event_handlers(node, self.message_type, self.name,
+                                                   callback, self.qos, **options)
 
 
 @dataclass(frozen=True)

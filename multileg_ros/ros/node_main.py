@@ -13,6 +13,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from multileg_ros.ros.teardown import arm_exit_deadline
+from multileg_ros.ros.wait_set_executor import WaitSetExecutor
 
 # Wall seconds the middleware gets to tear a process's nodes down once their outputs are
 # finished (a normal teardown takes 0.1-0.4 s).
@@ -23,6 +24,16 @@ TEARDOWN_CUT_SHORT = 'had not finished deleting the DDS participant'
 STEADY_CLOCK = Clock(clock_type=ClockType.STEADY_TIME)
 
 
+def _event_callbacks(kind):
+    """rclpy's ``PublisherEventCallbacks`` or ``SubscriptionEventCallbacks`` (``kind``), with
+    no default handlers."""
+    try:
+        from rclpy import event_handler as events
+    except ImportError:  # Humble
+        from rclpy import qos_event as events
+    return getattr(events, f'{kind}EventCallbacks')(use_default_callbacks=False)
+
+
 def publisher_without_event_handlers(node, msg_type, topic, qos):
     """``node.create_publisher`` without rclpy's default QoS-event handlers.
 
@@ -30,12 +41,28 @@ def publisher_without_event_handlers(node, msg_type, topic, qos):
     publishers have no use for.  A subscriber with an incompatible QoS still hears of it from
     its own side.
     """
-    try:
-        from rclpy.event_handler import PublisherEventCallbacks
-    except ImportError:  # Humble
-        from rclpy.qos_event import PublisherEventCallbacks
-    return node.create_publisher(msg_type, topic, qos, event_callbacks=PublisherEventCallbacks(
-        use_default_callbacks=False))
+    return node.create_publisher(msg_type, topic, qos,
+                                 event_callbacks=_event_callbacks('Publisher'))
+
+
+def subscription_without_event_handlers(node, msg_type, topic, callback, qos, **options):
+    """``node.create_subscription`` without rclpy's default QoS-event handlers (see
+    :func:`publisher_without_event_handlers`; a publisher with an incompatible QoS hears of
+    it from its own side)."""
+    return node.create_subscription(msg_type, topic, callback, qos,
+                                    event_callbacks=_event_callbacks('Subscription'),
+                                    **options)
+
+
+def drop_parameter_event_handlers(node):
+    """Remove the default QoS-event handlers rclpy gives a node's ``/parameter_events``
+    publisher (two more entities for every turn of the executor)."""
+    for publisher in node.publishers:
+        if publisher.topic_name == '/parameter_events':
+            for handler in list(publisher.event_handlers):
+                node.remove_waitable(handler)
+                handler.destroy()
+            publisher.event_handlers = []
 
 
 class PolledCallbackGroup(CallbackGroup):
@@ -72,18 +99,23 @@ START_ERRORS = (ValueError, KeyError, FileNotFoundError, InvalidParameterValueEx
 
 
 EXECUTOR_VARIABLE = 'MULTILEG_ROS_EXECUTOR'
+EXECUTORS = ('wait-set', 'single', 'events')
 
 
 def make_executor(context=None, kind=None):
-    """The executor the nodes spin on: rclpy's single-threaded executor.
+    """The executor the nodes spin on: :class:`~multileg_ros.ros.wait_set_executor.
+    WaitSetExecutor`, one wait set over the nodes' entities, built when they change.
 
-    ``kind`` (or the environment variable ``MULTILEG_ROS_EXECUTOR``) may be ``'events'`` for
-    rclpy's experimental events executor where the installation has it, kept for the
-    benchmark's side-by-side rows only: under it sim_node's timer and subscription callbacks
-    stopped for good in some runs, and a gait_node spun in ``executor.shutdown()`` after
-    SIGINT (see "Executor" in docs/nodes.md).
+    ``kind`` (or the environment variable ``MULTILEG_ROS_EXECUTOR``) may also be ``'single'``
+    for rclpy's single-threaded executor, which rebuilds its wait set at every turn, or
+    ``'events'`` for rclpy's experimental events executor where the installation has it
+    (under it sim_node's timer and subscription callbacks stopped for good in some runs, and
+    a gait_node spun in ``executor.shutdown()`` after SIGINT): both kept for the benchmark's
+    side-by-side rows only.
     """
-    kind = kind or os.environ.get(EXECUTOR_VARIABLE, 'single')
+    kind = kind or os.environ.get(EXECUTOR_VARIABLE, 'wait-set')
+    if kind == 'wait-set':
+        return WaitSetExecutor(context=context)
     if kind == 'events':
         try:
             from rclpy.experimental import EventsExecutor
@@ -92,7 +124,8 @@ def make_executor(context=None, kind=None):
         else:
             return EventsExecutor(context=context)
     elif kind != 'single':
-        raise ValueError(f'{EXECUTOR_VARIABLE} must be single or events, got {kind!r}')
+        raise ValueError(f'{EXECUTOR_VARIABLE} must be one of {", ".join(EXECUTORS)}, '
+                         f'got {kind!r}')
     return SingleThreadedExecutor(context=context)
 
 
@@ -170,6 +203,7 @@ def _spin(node_classes, until, stop):
         return 2
     executor = make_executor()
     for node in nodes:
+        drop_parameter_event_handlers(node)
         executor.add_node(node)
     # What start-up made lives until the end: out of the cyclic collector's sight, so that
     # its full passes stay short while the nodes publish at high rates.

@@ -8,7 +8,7 @@ parameters file holding a ``sim_node`` and a ``gait_node`` section::
 
 The run's time follows :func:`multileg_ros.core.time_rule.time_roles` with the gait as its
 driver: at ``real_time_factor`` 0 both nodes run lock-step, and whenever sim_node publishes
-``/clock`` the gait follows it.  The process ends when sim_node reaches its ``duration``, on
+``/clock`` outside lock-step the gait follows it.  The process ends when sim_node reaches its ``duration``, on
 Ctrl-C or on SIGTERM.
 """
 
@@ -45,7 +45,7 @@ def main(args=None):
 
     def gait_node():
         overrides = [Parameter('lock_step', value=roles[0].lock_step)]
-        if roles[0].others_follow_clock:
+        if roles[0].driver_follows_clock:
             overrides.append(Parameter('use_sim_time', value=True))
         return GaitNode(parameter_overrides=overrides)
 
