@@ -475,6 +475,7 @@ def bench_lock_step(duration, executor, floors, tree=None):
 
 
 def bench_fast_mode(duration, n_links, target, executor, tree=None):
+    """sim_node as fast as it goes, a listener on every topic, median of 3."""
     factor, values, (_, counts, _) = medians(lambda: arrival_real_time_factor(
         93, free_running_sim_node(duration, n_links, tree=tree),
         ros_environment(93, executor), duration))
@@ -757,25 +758,39 @@ def bench_animate():
 def bench_node_rows(args, long_bodies=True):
     """The floor, then lock-step, free running and the 1 kHz jitter: the nodes' own
     executor, rclpy's two beside it, and with ``--compare-with`` the other checkout's nodes;
-    each row a median of 3, the free-running and 1 kHz rows against the other checkout's."""
+    each row a median of 3.  Against the other checkout, free running and the jitter are
+    measured in alternating pairs (the machine's speed drifts over minutes)."""
     floors = bench_lock_step_floor()
     duration = 60.0 if args.full else 20.0
     cases = [(executor, None) for executor in EXECUTORS]
     if args.compare_with is not None:
         cases.append((None, args.compare_with.resolve()))
-    fast, jitter = {}, {}
     for executor, tree in cases:
         bench_lock_step(duration, executor, floors, tree)
-        fast[executor, tree] = bench_fast_mode(60.0, 10, 50, executor, tree)
-        if long_bodies:
-            bench_long_bodies(executor, tree)
-        jitter[executor, tree] = bench_publish_jitter(10.0, executor, tree)
+        if tree is None:
+            bench_fast_mode(300.0, 10, 50, executor)
+            if long_bodies:
+                bench_long_bodies(executor)
+            bench_publish_jitter(10.0, executor)
     if args.compare_with is not None:
-        before = (None, args.compare_with.resolve())
-        row('sim_node free-running, N = 10: against before', 'code before', fast[before],
-            fast[None, None], 'x', fast[None, None] / fast[before], 0.95)
-        row('1 kHz p99: against before', 'code before', jitter[before], jitter[None, None],
-            'ms', jitter[None, None] / jitter[before], 1.05, at_most=True)
+        before = args.compare_with.resolve()
+        fast = {tree: [] for tree in (None, before)}
+        jitter = {tree: [] for tree in (None, before)}
+        for _ in range(3):
+            for tree in (before, None):
+                fast[tree].append(arrival_real_time_factor(
+                    93, free_running_sim_node(300.0, 10, tree=tree), ros_environment(93),
+                    300.0)[0])
+                jitter[tree].append(publish_jitter(10.0, None, tree)[0])
+        for name, values, unit, at_most in (('sim_node free-running, N = 10', fast, 'x', False),
+                                            ('1 kHz p99', jitter, 'ms', True)):
+            b, p = statistics.median(values[before]), statistics.median(values[None])
+            ratio = p / b
+            row(f'{name}: against before', 'code before', b, p, unit, ratio,
+                1.05 if at_most else 0.95, at_most=at_most, note=(
+                    f'alternating pairs, medians of 3 (before {min(values[before]):.3g} ... '
+                    f'{max(values[before]):.3g}; now {min(values[None]):.3g} ... '
+                    f'{max(values[None]):.3g}); the ratio is now / before'))
 
 
 def main():
