@@ -9,7 +9,17 @@ package_name = 'multileg_ros'
 # 'ros-kilted') for Kilted, 'ros-jazzy' for Jazzy.  Both sets need the 'ros-rclpy'
 # distribution, so a virtual environment holds one of them.
 ROS_PACKAGES = ('rclpy', 'rmw-fastrtps-cpp', 'std-msgs', 'sensor-msgs', 'geometry-msgs',
-                'visualization-msgs', 'rosgraph-msgs', 'std-srvs')
+                'nav-msgs', 'visualization-msgs', 'rosgraph-msgs', 'std-srvs')
+# What `multileg interfaces build` compiles tf2_msgs and simulation_interfaces with (no wheel
+# provides those two): the generators and the CMake modules they load, per distribution, and
+# ament_package and catkin_pkg (one wheel each for all distributions).
+INTERFACE_BUILD_PACKAGES = {
+    'kilted': ('rosidl-default-generators', 'rosidl-core-generators', 'ament-cmake',
+               'ament-cmake-include-directories', 'ament-cmake-ros-core'),
+    'jazzy': ('rosidl-default-generators', 'rosidl-core-generators', 'ament-cmake',
+              'ament-cmake-include-directories', 'ament-cmake-ros', 'ament-cmake-gmock',
+              'ament-cmake-gtest', 'ament-cmake-pytest', 'python-cmake-module'),
+}
 
 
 # The documentation site (docs/); the suite builds it too.
@@ -17,7 +27,9 @@ DOCS = ['sphinx', 'numpydoc', 'sphinx-rtd-theme', 'myst-parser']
 
 
 def ros_wheels(distribution):
-    return [f'ros-{distribution}-{package}' for package in ROS_PACKAGES]
+    return [f'ros-{distribution}-{package}'
+            for package in ROS_PACKAGES + INTERFACE_BUILD_PACKAGES[distribution]
+            ] + ['ros-ament-package', 'catkin-pkg']
 
 
 setup(
@@ -27,7 +39,8 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.xml')),
+        ('share/' + package_name + '/config',
+         glob('config/*.yaml') + glob('config/*.xml') + glob('config/*.rviz')),
         ('share/' + package_name + '/launch', glob('launch/*.launch.xml')),
     ],
     python_requires='>=3.10',
@@ -57,6 +70,7 @@ setup(
             'controller_node = multileg_ros.ros.controller_node:main',
             'bag_recorder = multileg_ros.ros.bag_recorder:main',
             'walk = multileg_ros.ros.walk:main',
+            'rviz_viewer = multileg_ros.ros.rviz_viewer:main',
         ],
     },
 )

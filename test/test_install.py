@@ -97,3 +97,20 @@ def test_read_only_install_compiles_once_then_starts_warm(colcon_workspace, tmp_
     assert 'data saved to' not in second, second[-2000:]
     assert 'data loaded from' in second and user_cache in second
     assert not list(installed.rglob('*.nbi')), 'the read-only install was written to'
+
+
+def test_interface_definitions_never_shadow_the_distributions(colcon_workspace, tmp_path):
+    """On a ROS install tf2_msgs and simulation_interfaces come from the distribution: the
+    install tree holds nothing of theirs, and colcon builds no package of interfaces/ even
+    when pointed at it."""
+    install = colcon_workspace / 'install'
+    assert sorted(path.name for path in install.iterdir() if path.is_dir()) == ['multileg_ros']
+    for package in ('tf2_msgs', 'simulation_interfaces'):
+        assert not list(install.rglob(f'*{package}*')), package
+    colcon = BIN / 'colcon' if (BIN / 'colcon').exists() else shutil.which('colcon')
+    interfaces = colcon_workspace / 'src' / 'multileg_ros' / 'interfaces'
+    build = subprocess.run([str(colcon), '--log-base', 'log', 'build', '--base-paths',
+                            str(interfaces)], cwd=tmp_path, capture_output=True, text=True,
+                           timeout=120)
+    assert build.returncode == 0, build.stdout + build.stderr
+    assert not [path.name for path in (tmp_path / 'install').iterdir() if path.is_dir()]

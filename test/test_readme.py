@@ -29,6 +29,9 @@ def test_ci_runs_the_readme_set_up_and_test_command():
     assert 'python3 -m venv .venv' in setup and 'python3 -m venv .venv' in ci
     assert tests in ci.splitlines()
     assert setup.endswith('multileg demo --out results')
+    for environment in ('.venv', '.venv-jazzy'):
+        assert f'{environment}/bin/multileg interfaces build || exit 1' in ci.splitlines()
+    assert '.venv/bin/multileg interfaces build && ' in setup
 
 
 @pytest.mark.slow

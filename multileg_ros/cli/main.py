@@ -6,10 +6,10 @@ Every sub-command reports a bad argument or input as one line on stderr and exit
 import signal
 import sys
 
-from multileg_ros.cli import analyze, demo, offline, pictures, run, studies
+from multileg_ros.cli import analyze, demo, interfaces, offline, pictures, run, studies
 from multileg_ros.cli.common import Parser, PROGRAM, UsageError
 
-SUBCOMMAND_MODULES = (offline, run, analyze, pictures, demo, studies)
+SUBCOMMAND_MODULES = (offline, run, analyze, pictures, demo, studies, interfaces)
 
 
 def build_parser():

@@ -1,0 +1,26 @@
+<?xml version="1.0"?>
+<package format="3">
+  <name>simulation_interfaces</name>
+  <version>0.0.0</version>
+  <description>
+    The subset of ROS 2's simulation_interfaces that sim_node serves (simulator features,
+    simulation state, reset, stepping, entities and their state), defined by multileg_ros from
+    the published field lists, for a virtual environment that no wheel gives the package.  On a
+    ROS 2 install the distribution's simulation_interfaces is used, and this package is never
+    built (interfaces/COLCON_IGNORE).
+  </description>
+  <maintainer email="maintainers@multileg-ros.invalid">multileg_ros maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <buildtool_depend>ament_cmake</buildtool_depend>
+  <buildtool_depend>rosidl_default_generators</buildtool_depend>
+  <depend>geometry_msgs</depend>
+  <depend>std_msgs</depend>
+  <depend>action_msgs</depend>
+  <exec_depend>rosidl_default_runtime</exec_depend>
+  <member_of_group>rosidl_interface_packages</member_of_group>
+
+  <export>
+    <build_type>ament_cmake</build_type>
+  </export>
+</package>
