@@ -260,16 +260,21 @@ def test_lock_step_recording_holds_every_message_with_its_qos(tmp_path, domain_i
     recorder = start_recorder(bag, domain_id, use_sim_time=True)
     sim = start_console_script('sim_node', {'lock_step': True, 'duration': 20.0,
                                             'wait_for_subscribers': 1}, domain_id)
-    time.sleep(2.0)  # the gait comes last, as the slowest starter would
-    gait = start_console_script('gait_node', {'lock_step': True, 'gait': 'direct'}, domain_id)
+    sim_lines, recorder_lines = Output(sim), Output(recorder)
+    gait = None
     try:
-        sim_output, _ = sim.communicate(timeout=120)
-        # The gait's last command reaches the recorder as it reached sim_node; no message
-        # says so, and a gait stopped before that delivery would take it with it.
-        time.sleep(1.0)
+        # The gait comes last, as the slowest starter would: once the recorder has sim_node's
+        # run_parameters, so that it finds that topic with sim_node's publisher alone.
+        recorder_lines.wait_for('first message recorded on /run_parameters', 60.0)
+        gait = start_console_script('gait_node', {'lock_step': True, 'gait': 'direct'},
+                                    domain_id)
+        sim.wait(120)
     finally:
-        gait_status, gait_output = stop(gait)
-        recorder_status, recorder_output = stop(recorder)
+        # Stopped, the gait first waits for the recorder to acknowledge its last command.
+        gait_status, gait_output = stop(gait) if gait else (None, '')
+        recorder_status, recorder_output = stop(recorder, output=recorder_lines)
+        stop(sim, output=sim_lines)
+    sim_output = sim_lines.text()
     assert (sim.returncode, gait_status, recorder_status) == (0, 0, 0), sim_output
     summary = re.search(r'published joint_states, head_pose, head_twist (\d+) each, '
                         r'applied_forces (\d+), /clock (\d+); link_forces taken (\d+), '
@@ -294,27 +299,30 @@ def test_lock_step_recording_holds_every_message_with_its_qos(tmp_path, domain_i
             assert profile.durability.value == int(qos.durability), topic
 
 
-def record_a_short_run(bag, participant, domain_id, **recorder_parameters):
-    """sim_node for a few states, recorded; returns the recorder's log."""
-    sim = start_console_script('sim_node', {'publish_rate': 20.0}, domain_id)
+def record_a_short_run(bag, domain_id, **recorder_parameters):
+    """One simulated second of sim_node at 20 states/s, recorded from the first state to the
+    last: sim_node starts once the recorder has matched, and exits once the recorder has
+    acknowledged every state.  Returns the recorder's log and the states sim_node published."""
     recorder = start_recorder(bag, domain_id, **recorder_parameters)
-    states = []
-    participant.node.create_subscription(JointState, 'joint_states', states.append, 10)
+    sim = start_console_script('sim_node', {'publish_rate': 20.0, 'duration': 1.0,
+                                            'wait_for_subscribers': 1}, domain_id)
     try:
-        participant.spin_until(lambda: len(states) >= 10, 60.0, 'states')
-        participant.spin_for(1.0)
+        sim_output, _ = sim.communicate(timeout=120)
     finally:
         status, log = stop(recorder)
         stop(sim)
-    assert status == 0, log
-    return log
+    assert (sim.returncode, status) == (0, 0), sim_output + log
+    published = re.search(r'published joint_states, head_pose, head_twist (\d+) each',
+                          sim_output)
+    assert published, sim_output
+    return log, int(published.group(1))
 
 
 @pytest.mark.nodes
-def test_a_bag_for_humble_is_what_humbles_reader_opens(tmp_path, participant, domain_id):
+def test_a_bag_for_humble_is_what_humbles_reader_opens(tmp_path, domain_id):
     import humble_rosbag2
     bag = tmp_path / 'humble'
-    log = record_a_short_run(bag, participant, domain_id, distribution='humble')
+    log, published = record_a_short_run(bag, domain_id, distribution='humble')
     assert 'sqlite3, metadata version 8, for humble' in log
     metadata = humble_rosbag2.read_metadata(bag)
     assert metadata['storage_identifier'] == 'sqlite3'
@@ -332,22 +340,20 @@ def test_a_bag_for_humble_is_what_humbles_reader_opens(tmp_path, participant, do
             stamps.setdefault(topic, set()).add(header.stamp.sec * 10**9 + header.stamp.nanosec)
     assert counted == {name: t['message_count'] for name, t in by_topic.items()
                        if t['message_count']}
-    assert counted['/joint_states'] >= 10
-    # The recorder may stop between the three messages of one state: a state counts when all
-    # three are in the bag.
+    assert counted['/joint_states'] == counted['/head_pose'] == published == 21
     whole_states = sorted(set.intersection(*stamps.values()))
-    assert len(whole_states) >= counted['/joint_states'] - 1
+    assert len(whole_states) == published
     run = read_run(bag)
     offsets_ns = np.round((run.time - run.time[0]) * 1e9).astype(np.int64)
     assert offsets_ns.tolist() == [s - whole_states[0] for s in whole_states]
 
 
 @pytest.mark.nodes
-def test_the_humble_reader_refuses_what_humble_cannot_open(tmp_path, participant, domain_id):
+def test_the_humble_reader_refuses_what_humble_cannot_open(tmp_path, domain_id):
     """This distribution's default bag (metadata 9: QoS as a list; MCAP) is no Humble bag."""
     import humble_rosbag2
     bag = tmp_path / 'newest'
-    record_a_short_run(bag, participant, domain_id, distribution='kilted')
+    record_a_short_run(bag, domain_id, distribution='kilted')
     with pytest.raises(humble_rosbag2.HumbleCannotRead, match='offered_qos_profiles'):
         humble_rosbag2.read_metadata(bag)
     document = (bag / 'metadata.yaml').read_text()

@@ -25,6 +25,9 @@ pytestmark = pytest.mark.slow
 REPO = Path(__file__).resolve().parent.parent
 BUILT = os.environ.get('MULTILEG_DOCS_BUILD')
 
+# What the site reads from beside docs/: the version, the changelog, the launch file.
+READ_BESIDE_DOCS = ('package.xml', 'CHANGELOG.rst', 'launch')
+
 NODES = {'sim_node': sim_node, 'gait_node': gait_node, 'controller_node': controller_node,
          'bag_recorder': bag_recorder}
 
@@ -71,13 +74,15 @@ def built_site():
 
 @pytest.fixture(scope='module')
 def site(tmp_path_factory):
-    """The site built from a copy of docs/ beside package.xml (the pictures are made in the
-    copy; the package is the installed one), or the one ``MULTILEG_DOCS_BUILD`` names."""
+    """The site built from a copy of docs/ beside what it reads from the checkout
+    (:data:`READ_BESIDE_DOCS`; the pictures are made in the copy, the package is the installed
+    one), or the one ``MULTILEG_DOCS_BUILD`` names."""
     if BUILT:
         return built_site()[:2]
     tmp = tmp_path_factory.mktemp('docs')
     source = tmp / 'docs'
-    shutil.copy(REPO / 'package.xml', tmp)
+    for name in READ_BESIDE_DOCS:
+        (shutil.copytree if (REPO / name).is_dir() else shutil.copy)(REPO / name, tmp / name)
     shutil.copytree(REPO / 'docs', source, ignore=shutil.ignore_patterns('_build',
                                                                          '_generated'))
     built = sphinx('html', source, tmp / 'html')

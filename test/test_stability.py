@@ -2,6 +2,7 @@
 
 import functools
 import json
+import re
 
 import numpy as np
 import pytest
@@ -166,6 +167,16 @@ def test_map_and_branch_commands_write_their_files(tmp_path):
     assert result.returncode == 0, result.stderr
     assert len((tmp_path / 'branch' / 'branch.csv').read_text().splitlines()) == 5
     assert (tmp_path / 'branch' / 'branch.png').stat().st_size > 1000
+    summary = json.loads((tmp_path / 'branch' / 'branch.json').read_text())
+    assert summary['gait'] == 'constant' and summary['parameter'] == 'spring_stiffness'
+    assert f"constant gait along spring_stiffness: {summary['verdict']}" in result.stdout
+    assert f"spring_stiffness = {summary['critical_value']:.8g}" in result.stdout
+    assert 1.0 < summary['critical_value'] < 1.3
+    assert summary['verdict'].startswith(summary['bifurcation'])
+    swept = [float(line.split(',')[0]) for line in
+             (tmp_path / 'branch' / 'branch.csv').read_text().splitlines()[1:]]
+    assert set(summary['unsettled_values']) <= set(swept)
+    assert ('not settled' in summary['verdict']) == bool(summary['unsettled_values'])
 
 
 @pytest.mark.quick
@@ -262,6 +273,25 @@ def test_critical_without_a_bracket_reports_both_ends_of_a_narrow_stable_window(
         with_bracket = critical_value('retrograde', 'phase_lag', result.bracket,
                                       {'spring_stiffness': NARROW_K})
         assert with_bracket.critical_value == pytest.approx(result.critical_value, abs=1e-9)
+
+
+@pytest.mark.slow
+def test_at_a_slightly_softer_body_the_retrograde_scan_finds_no_stable_lag():
+    """At k = 0.990 the retrograde wave's window is gone (docs/stability.md): the scan over
+    every lag finds no crossing, and says the walk is unstable throughout."""
+    result = multileg('critical', '--gait', 'retrograde', '--param', 'phase_lag', '--set',
+                      'k=0.990')
+    assert result.returncode == 2
+    found = re.search(r'no crossing of the leading exponent for phase_lag in the scan of .*: '
+                      r'it lies between (\S+) and (\S+), unstable throughout', result.stderr)
+    assert found, result.stderr
+    lowest, highest = map(float, found.groups())
+    assert 0.0 < lowest < highest
+    # Independently, at full resolution: in the middle of the window of Table 1's body.
+    middle = 0.5 * (PAPER_WINDOW[0] + PAPER_WINDOW[1])
+    exponent, _, _ = leading_floquet([{'spring_stiffness': 0.990, 'phase_lag': middle}],
+                                     'retrograde')[0]
+    assert exponent > 0.0
 
 
 @pytest.mark.slow

@@ -16,12 +16,15 @@ made by the commands the page shows.
 
 Roles that insert a number, so that no figure of a page is typed by hand:
 
-``{output}`PATH KEY [REDUCTION] [where CONDITION ...] [as FORMAT]```
+``{output}`PATH KEY [REDUCTION [OTHER]] [where CONDITION ...] [as FORMAT]```
     A value from a file a command of the build wrote (``PATH`` under ``_generated/``).  A
     CSV file: ``KEY`` is a column, ``REDUCTION`` one of :data:`REDUCTIONS` (``range`` gives
     ``MIN–MAX``, ``count`` the number of rows, 0 where none) over the rows that meet every
     ``CONDITION`` (``NAME<VALUE``, ``|NAME|>=VALUE`` ..., with ``<``, ``<=``, ``=``, ``>=``,
-    ``>``).  A JSON file: ``KEY`` is a dotted path (``roots.0.critical_value``).
+    ``>``), or one of :data:`PAIR_REDUCTIONS` of ``KEY`` against a second column ``OTHER``
+    (``k power-exponent offset``: ``p`` of the least-squares ``k ≈ a offset^p``;
+    ``period at-largest k``: the period of the row with the largest ``k``).  A JSON file:
+    ``KEY`` is a dotted path (``roots.0.critical_value``).
     ``FORMAT`` is a Python format specification (default ``g``).
 ``{default}`FIELD [as FORMAT]```
     A field of :data:`multileg_ros.core.defaults.DEFAULTS`.
@@ -495,6 +498,31 @@ class LaunchArguments(SphinxDirective):
 REDUCTIONS = {'min': min, 'max': max, 'mean': statistics.fmean, 'median': statistics.median,
               'spread': lambda values: max(values) - min(values), 'only': None,
               'range': lambda values: (min(values), max(values)), 'count': len}
+
+
+def power_law(xs, ys):
+    """``(a, p)`` of the least-squares line through ``(log x, log y)``: ``y ≈ a x^p``."""
+    if len(xs) < 2 or min(xs) <= 0 or min(ys) <= 0:
+        raise ValueError('a power law needs two rows or more, every value positive')
+    slope, intercept = statistics.linear_regression([math.log(x) for x in xs],
+                                                    [math.log(y) for y in ys])
+    return math.exp(intercept), slope
+
+
+def power_misfit(xs, ys):
+    """The largest relative deviation of a row from the fitted power law."""
+    prefactor, exponent = power_law(xs, ys)
+    return max(abs(y / (prefactor * x ** exponent) - 1.0) for x, y in zip(xs, ys))
+
+
+# ``KEY REDUCTION OTHER``: KEY's values against OTHER's, row by row.
+PAIR_REDUCTIONS = {
+    'power-prefactor': lambda others, values: power_law(others, values)[0],
+    'power-exponent': lambda others, values: power_law(others, values)[1],
+    'power-misfit': power_misfit,
+    'at-largest': lambda others, values: values[max(range(len(others)),
+                                                     key=others.__getitem__)],
+}
 COMPARISONS = {'<=': operator.le, '>=': operator.ge, '<': operator.lt, '>': operator.gt,
                '=': operator.eq}
 CONDITION = re.compile(r'^(\|?)([A-Za-z_][A-Za-z0-9_]*)\1(<=|>=|<|>|=)(.+)$')
@@ -532,24 +560,38 @@ def _condition(text):
 
 
 def csv_value(path, words):
-    """``KEY REDUCTION [where CONDITION ...]`` over the rows of the CSV file ``path``."""
-    if len(words) < 2 or words[1] not in REDUCTIONS:
-        raise ValueError(f'give COLUMN REDUCTION, REDUCTION one of {", ".join(REDUCTIONS)}')
+    """``KEY REDUCTION [OTHER] [where CONDITION ...]`` over the rows of the CSV file ``path``
+    (``OTHER``, a second column, for :data:`PAIR_REDUCTIONS`)."""
+    if len(words) < 2 or words[1] not in {**REDUCTIONS, **PAIR_REDUCTIONS}:
+        raise ValueError('give COLUMN REDUCTION, REDUCTION one of '
+                         f'{", ".join([*REDUCTIONS, *PAIR_REDUCTIONS])}')
     column, reduction = words[0], words[1]
+    columns = [column]
+    if reduction in PAIR_REDUCTIONS:
+        if len(words) < 3 or words[2] == 'where':
+            raise ValueError(f'{reduction} takes a second column: COLUMN {reduction} OTHER')
+        columns.append(words[2])
+    words = words[len(columns):]
     conditions = []
-    if len(words) > 2:
-        if words[2] != 'where' or len(words) == 3:
-            raise ValueError(f'after the reduction: where CONDITION ..., got {words[2:]}')
-        conditions = [_condition(word) for word in words[3:]]
+    if len(words) > 1:
+        if words[1] != 'where' or len(words) == 2:
+            raise ValueError(f'after the reduction: where CONDITION ..., got {words[1:]}')
+        conditions = [_condition(word) for word in words[2:]]
     with open(path, newline='') as stream:
         rows = list(csv.DictReader(stream))
-    if rows and column not in rows[0]:
-        raise ValueError(f'{path.name} has no column {column!r}')
-    values = [float(row[column]) for row in rows if all(holds(row) for holds in conditions)]
+    for name in columns:
+        if rows and name not in rows[0]:
+            raise ValueError(f'{path.name} has no column {name!r}')
+    kept = [row for row in rows if all(holds(row) for holds in conditions)]
+    values = [float(row[column]) for row in kept]
+    if reduction in PAIR_REDUCTIONS:
+        if not values:
+            raise ValueError(f'no row of {path.name} meets {" ".join(words[2:])}')
+        return PAIR_REDUCTIONS[reduction]([float(row[columns[1]]) for row in kept], values)
     if reduction == 'count':
         return len(values)
     if not values:
-        raise ValueError(f'no row of {path.name} meets {" ".join(words[3:])}')
+        raise ValueError(f'no row of {path.name} meets {" ".join(words[2:])}')
     if reduction == 'only':
         if len(set(values)) != 1:
             raise ValueError(f'{column}: {len(set(values))} different values where one is '

@@ -297,6 +297,16 @@ def cmd_continuation(args):
                'amplitude_down', 'speed_down'],
               zip(branch.values, branch.exponents, branch.amplitude_up, branch.speed_up,
                   branch.amplitude_down, branch.speed_down))
+    unsettled = [value for value, up, down in zip(branch.values, branch.settled_up,
+                                                  branch.settled_down) if not (up and down)]
+    write_json(out_dir / 'branch.json',
+               {'gait': args.gait, 'parameter': branch.parameter, 'verdict': branch.verdict,
+                'bifurcation': next((kind for kind in ('supercritical', 'subcritical')
+                                     if branch.verdict.startswith(kind)), None),
+                'critical_value': branch.critical_value,
+                'fitted_exponent': branch.fitted_exponent,
+                'onset_from_branch': branch.onset_from_branch,
+                'hysteresis_width': branch.hysteresis_width, 'unsettled_values': unsettled})
     plotting.plot_branch(branch, out_dir / 'branch.png', f'{args.gait} gait')
     print(f'{args.gait} gait along {branch.parameter}: {branch.verdict}')
     if branch.critical_value is not None:
@@ -308,7 +318,7 @@ def cmd_continuation(args):
         print(f'  hysteresis over {branch.hysteresis_width:.4g} in {branch.parameter}')
     print(f'continuation of {len(branch.values)} points, both ways, done in '
           f'{time.monotonic() - started:.1f} s', file=sys.stderr)
-    for name in ('branch.csv', 'branch.png'):
+    for name in ('branch.csv', 'branch.json', 'branch.png'):
         print(f'wrote {out_dir / name}', file=sys.stderr)
     return 0
 

@@ -238,9 +238,11 @@ def critical_values(gait_name, name, fixed=None, steps=DEFAULTS.floquet_steps, s
     exponents = [exponent for exponent, _, _ in floquet_grid]
     brackets = sign_changes(scan.values, exponents)
     if not brackets:
+        lowest, highest = np.nanmin(exponents), np.nanmax(exponents)
         raise ValueError(f'no crossing of the leading exponent for {name} in the scan of '
-                         f'{scan.resolution} (from {exponents[0]:+.4g} to {exponents[-1]:+.4g});'
-                         ' give --bracket where you expect one')
+                         f'{scan.resolution}: it lies between {lowest:+.4g} and {highest:+.4g}, '
+                         f'{"unstable" if lowest > 0 else "stable"} throughout; give --bracket '
+                         'where you expect one')
     unresolved = int(np.sum(~np.isfinite(exponents)))
     if unresolved:
         scan = Scan(scan.values, f'{scan.resolution} ({unresolved} too stiff for '

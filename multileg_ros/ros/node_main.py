@@ -4,10 +4,12 @@ import gc
 import os
 import signal
 import sys
+import time
 
 import rclpy
 from rclpy.callback_groups import CallbackGroup
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
@@ -20,6 +22,10 @@ from multileg_ros.ros.wait_set_executor import WaitSetExecutor
 TEARDOWN_LIMIT_WALL = 3.0
 # The words of the line a process prints when that limit ends it (tests and probes look for it).
 TEARDOWN_CUT_SHORT = 'had not finished deleting the DDS participant'
+# Wall seconds a process waits, in all, for its readers to acknowledge what its nodes
+# published before it tears them down: at the end of its run, and after SIGINT or SIGTERM.
+DRAIN_LIMIT_WALL = 5.0
+STOP_DRAIN_LIMIT_WALL = 1.0
 # Timers that pace work in wall time, whatever use_sim_time says.
 STEADY_CLOCK = Clock(clock_type=ClockType.STEADY_TIME)
 
@@ -214,10 +220,7 @@ def _spin(node_classes, until, stop):
     try:
         while not stop.requested and not (until is not None and until(nodes)):
             executor.spin_once(timeout_sec=0.1)
-        if not stop.requested:
-            for node in nodes:
-                if hasattr(node, 'drain'):
-                    node.drain()
+        drain(nodes, STOP_DRAIN_LIMIT_WALL if stop.requested else DRAIN_LIMIT_WALL)
         status = 0
     finally:
         for node in nodes:
@@ -225,6 +228,19 @@ def _spin(node_classes, until, stop):
         _end(nodes, status)
         executor.shutdown()
     return 0
+
+
+def drain(nodes, limit_s):
+    """Wait until the readers of the nodes' publishers (``/parameter_events`` aside) have
+    acknowledged every message published, at most ``limit_s`` wall seconds in all: a
+    recording then holds a driver's last command and sim_node's last state, also after
+    Ctrl-C."""
+    deadline = time.monotonic() + limit_s
+    for node in nodes:
+        for publisher in node.publishers:
+            if publisher.topic_name != '/parameter_events':
+                remaining = max(0.0, deadline - time.monotonic())
+                publisher.wait_for_all_acked(Duration(seconds=remaining))
 
 
 def _end(nodes, status):

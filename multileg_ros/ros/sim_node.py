@@ -3,7 +3,6 @@
 import math
 import time as time_module
 
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.task import Future
 from rclpy.qos import (DurabilityPolicy, qos_check_compatible, QoSCompatibility, QoSProfile,
@@ -654,14 +653,6 @@ class SimNode(Node):
         self.published_applied += 1
         self.applied_pub.publish(self.applied_bytes.fill(self._stamp_ns(),
                                                          effort=self.sim.forces))
-
-    def drain(self, timeout_s=5.0):
-        """Wait until subscribers have acknowledged what was published (before exiting)."""
-        timeout = Duration(seconds=timeout_s)
-        for publisher in (self.joint_pub, self.pose_pub, self.twist_pub, self.applied_pub,
-                          self.clock_pub, self.tf_pub):
-            if publisher is not None:
-                publisher.wait_for_all_acked(timeout)
 
     def _await_command(self, again=False):
         """Lock-step: publish the current time once, which the gait node answers."""
