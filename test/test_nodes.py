@@ -50,15 +50,21 @@ def test_constant_gait_walks_at_f_over_cx(participant, domain_id):
     try:
         joints = collect(participant, JointState, 'joint_states')
         poses = collect(participant, PoseStamped, 'head_pose')
-        participant.spin_until(lambda: poses and stamp_s(poses[-1]) >= 30.0, 40.0,
-                               'head_pose past t = 30')
+        applied = collect(participant, JointState, 'applied_forces')
+        # The walk is measured from the gait's first force on, however late the gait starts:
+        # 12 simulated seconds to settle, then 15.
+        participant.spin_until(lambda: any(m.effort and m.effort[0] > 0.0 for m in applied),
+                               60.0, "the gait's force applied")
+        pushed_from = next(stamp_s(m) for m in applied if m.effort and m.effort[0] > 0.0)
+        participant.spin_until(lambda: poses and stamp_s(poses[-1]) >= pushed_from + 27.0,
+                               60.0, f'head_pose past t = {pushed_from + 27.0:g}')
     finally:
         sim_status, sim_log = stop(sim)
         gait_status, gait_log = stop(gait)
     assert joints[-1].name == [f'joint{j}' for j in range(1, 10)]
     assert len(joints[-1].position) == len(joints[-1].velocity) == len(joints[-1].effort) == 9
     late = [(stamp_s(m), m.pose.position.x, m.pose.position.y) for m in poses
-            if stamp_s(m) >= 15.0]
+            if pushed_from + 12.0 <= stamp_s(m) <= pushed_from + 27.0]
     t, x, y = np.array(late).T
     speed = np.polyfit(t, np.hypot(x, y), 1)[0]
     assert 'command_timeout' not in sim_log
