@@ -53,9 +53,11 @@ def test_constant_gait_walks_at_f_over_cx(participant, domain_id):
         applied = collect(participant, JointState, 'applied_forces')
         # The walk is measured from the gait's first force on, however late the gait starts:
         # 12 simulated seconds to settle, then 15.
-        participant.spin_until(lambda: any(m.effort and m.effort[0] > 0.0 for m in applied),
-                               60.0, "the gait's force applied")
-        pushed_from = next(stamp_s(m) for m in applied if m.effort and m.effort[0] > 0.0)
+        def pushing(msg):
+            return bool(msg.effort) and msg.effort[0] > 0.0
+        participant.spin_until(lambda: any(map(pushing, applied)), 60.0,
+                               "the gait's force applied")
+        pushed_from = stamp_s(next(filter(pushing, applied)))
         participant.spin_until(lambda: poses and stamp_s(poses[-1]) >= pushed_from + 27.0,
                                60.0, f'head_pose past t = {pushed_from + 27.0:g}')
     finally:

@@ -301,8 +301,7 @@ def cmd_continuation(args):
                                                   branch.settled_down) if not (up and down)]
     write_json(out_dir / 'branch.json',
                {'gait': args.gait, 'parameter': branch.parameter, 'verdict': branch.verdict,
-                'bifurcation': next((kind for kind in ('supercritical', 'subcritical')
-                                     if branch.verdict.startswith(kind)), None),
+                'bifurcation': branch.bifurcation,
                 'critical_value': branch.critical_value,
                 'fitted_exponent': branch.fitted_exponent,
                 'onset_from_branch': branch.onset_from_branch,

@@ -35,6 +35,7 @@ class Branch:
     settled_down: list = None
     critical_value: float = None
     verdict: str = ''
+    bifurcation: str = None  # 'supercritical' or 'subcritical', where there is a boundary
     fitted_exponent: float = None
     hysteresis_width: float = None
     onset_from_branch: float = None
@@ -129,11 +130,13 @@ def _judge(branch, gait_name, fixed, steps):
     unsettled = f'; not settled at {np.count_nonzero(~settled)} point(s) near the boundary ' \
         '(critical slowing down: give a longer --t-settle)' if not settled.all() else ''
     if differ.any():
-        branch.verdict = 'subcritical' + unsettled
+        branch.bifurcation = 'subcritical'
+        branch.verdict = branch.bifurcation + unsettled
         span = values[differ]
         branch.hysteresis_width = float(span.max() - span.min() + _spacing(values))
         return
-    branch.verdict = 'supercritical' + unsettled
+    branch.bifurcation = 'supercritical'
+    branch.verdict = branch.bifurcation + unsettled
     unstable = exponents > 0
     distance = np.abs(values - branch.critical_value)
     mean = 0.5 * (up + down)

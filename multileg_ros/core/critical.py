@@ -240,9 +240,10 @@ def critical_values(gait_name, name, fixed=None, steps=DEFAULTS.floquet_steps, s
     if not brackets:
         lowest, highest = np.nanmin(exponents), np.nanmax(exponents)
         raise ValueError(f'no crossing of the leading exponent for {name} in the scan of '
-                         f'{scan.resolution}: it lies between {lowest:+.4g} and {highest:+.4g}, '
-                         f'{"unstable" if lowest > 0 else "stable"} throughout; give --bracket '
-                         'where you expect one')
+                         f'{scan.resolution}: it lies between {lowest:+.4g} and {highest:+.4g}'
+                         + (', unstable throughout' if lowest > 0 else
+                            ', stable throughout' if highest < 0 else '')
+                         + '; give --bracket where you expect one')
     unresolved = int(np.sum(~np.isfinite(exponents)))
     if unresolved:
         scan = Scan(scan.values, f'{scan.resolution} ({unresolved} too stiff for '
