@@ -373,11 +373,8 @@ def lock_step_floor(mode, bare=False, steps=3000):
 def bench_lock_step_floor():
     """The floor of lock-step: its own traffic, no physics, no executor, medians of 3; the
     real-time factors by arrival at a listener in another process."""
-    floors = {}
     for mode, label in (('two', '2 processes'), ('one', 'one process')):
-        factor, values, _ = medians(lambda: (lock_step_floor(mode)[
-            'real_time_factor_by_arrival'],))
-        floors[mode] = factor
+        factor, values, _ = medians(lambda: (floor_factor(mode),))
         row(f'floor lock-step, {label}', '', None, factor, 'x', note=(
             'tick + command + the states, markers and applied_forces of a step, wait sets '
             f'built once; real-time factor by arrival ({min(values):.3g} ... '
@@ -385,7 +382,6 @@ def bench_lock_step_floor():
         trip, values, _ = medians(lambda: (lock_step_floor(mode, bare=True)['round_trip_us'],))
         row(f'  bare round trip, {label}', '', None, trip, 'us', note=(
             f'the tick and the command alone ({min(values):.3g} ... {max(values):.3g})'))
-    return floors
 
 
 def run_with_listener(domain_id, command, env, timeout=900):
@@ -457,21 +453,36 @@ def lock_step_factors(duration, executor, tree=None):
     return two, one, two_counts, one_counts
 
 
-def bench_lock_step(duration, executor, floors, tree=None):
+def floor_factor(mode):
+    """One run of the floor in ``mode``: its real-time factor by arrival."""
+    return lock_step_floor(mode)['real_time_factor_by_arrival']
+
+
+def bench_lock_step(duration, executor, tree=None):
     """sim_node + gait_node in lock-step, one command per 0.01 step, as fast as they go, in
-    two processes and in one (walk), medians of 3, and each as a fraction of its floor."""
-    runs = [lock_step_factors(duration, executor, tree) for _ in range(3)]
+    two processes and in one (walk), medians of 3; each run right after a run of its floor in
+    each mode, and the fraction of the floor the median of the runs' own fractions (the
+    machine's speed drifts over minutes)."""
+    runs = []
+    for _ in range(3):
+        floors = {mode: floor_factor(mode) for mode in ('two', 'one')}
+        runs.append((lock_step_factors(duration, executor, tree), floors))
     name = executor_name(executor, tree)
     for index, (label, mode) in enumerate((('2 processes', 'two'), ('one process (walk)',
                                                                     'one'))):
-        values = sorted(run[index] for run in runs)
-        counts = runs[0][2 + index]
+        values = sorted(factors[index] for factors, _ in runs)
+        fractions = sorted(factors[index] / floors[mode] for factors, floors in runs)
+        paired_floors = sorted(floors[mode] for _, floors in runs)
+        counts = runs[0][0][2 + index]
         factor = values[1]
         row(f'lock-step, {label}', name, None, factor, 'x', note=(
             f'real-time factor by arrival, N = 10, 0.01 per command, median of 3 '
             f'({values[0]:.3g} ... {values[2]:.3g}); {arrived(counts, duration)}'))
-        row('  the same, a fraction of its floor', f'floor {floors[mode]:.3g}',
-            floors[mode], factor, 'x', factor / floors[mode], 0.8)
+        row('  the same, a fraction of its floor', f'floor {paired_floors[1]:.3g}',
+            paired_floors[1], factor, 'x', fractions[1], 0.8, note=(
+                f'each run against the floor run just before it, median of the 3 fractions '
+                f'({fractions[0]:.3g} ... {fractions[2]:.3g}); floors '
+                f'{paired_floors[0]:.3g} ... {paired_floors[2]:.3g}'))
 
 
 def bench_fast_mode(duration, n_links, target, executor, tree=None):
@@ -760,13 +771,13 @@ def bench_node_rows(args, long_bodies=True):
     executor, rclpy's two beside it, and with ``--compare-with`` the other checkout's nodes;
     each row a median of 3.  Against the other checkout, free running and the jitter are
     measured in alternating pairs (the machine's speed drifts over minutes)."""
-    floors = bench_lock_step_floor()
+    bench_lock_step_floor()
     duration = 60.0 if args.full else 20.0
     cases = [(executor, None) for executor in EXECUTORS]
     if args.compare_with is not None:
         cases.append((None, args.compare_with.resolve()))
     for executor, tree in cases:
-        bench_lock_step(duration, executor, floors, tree)
+        bench_lock_step(duration, executor, tree)
         if tree is None:
             bench_fast_mode(300.0, 10, 50, executor)
             if long_bodies:

@@ -4,14 +4,15 @@
     python lock_step_floor.py one STEPS      # both ends in one process, one thread
     python lock_step_floor.py gait           # (the gait's end, started by ``two``)
 
-Per step, as sim_node and gait_node exchange them in lock-step (their topics and QoS): the
-simulator's end publishes joint_states, head_pose and head_twist (serialized once, their
-stamps rewritten, as sim_node does), every tenth step body_markers (sim_node's marker_rate
-of 10 Hz at 0.01 s per step), and the /clock tick; the gait's end takes the tick and
-answers with a link_forces command labelled with it; the simulator's end takes the command and
-publishes applied_forces.  No physics, no executor: each end waits on a wait set built once
-over its one reader and takes straight from it.  A listener of every topic in another
-process (benchmarks/listener.py) is matched first, as the benchmark's lock-step rows have one.
+Per step, as sim_node and gait_node exchange them in lock-step (their topics and QoS, in
+sim_node's order): the simulator's end publishes the /clock tick, then applied_forces of the
+command before and joint_states, head_pose and head_twist (serialized once, their stamps
+rewritten, as sim_node does), every tenth step body_markers (sim_node's marker_rate of 10 Hz
+at 0.01 s per step); the gait's end takes the tick and answers with a link_forces command
+labelled with it, read and written as gait_node does; the simulator's end takes the command.
+No physics, no executor: each end waits on a wait set built once over its one reader and
+takes straight from it.  A listener of every topic in another process
+(benchmarks/listener.py) is matched first, as the benchmark's lock-step rows have one.
 With ``--bare`` only the tick and the command go: the round trip of one message each way.
 
 Prints one JSON line: steps, wall seconds, the real-time factor at 0.01 s per step, and the
@@ -28,7 +29,6 @@ import time
 import rclpy
 from rclpy.context import Context
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-from rclpy.serialization import deserialize_message
 import numpy as np
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from rosgraph_msgs.msg import Clock
@@ -44,6 +44,8 @@ from multileg_ros.ros.urdf import joint_names, link_names
 STEP_NS = 10_000_000
 N_LINKS = 10
 MARKER_EVERY = 10
+# How often the first tick is sent, a second apart, before the gait's end counts as absent.
+FIRST_TICK_TRIES = 30
 
 
 class Reader:
@@ -93,17 +95,29 @@ class SimulatorEnd:
             self.endpoints[:, 0] = -np.arange(N_LINKS + 1)
 
     def publish_step(self, time_ns):
+        """As sim_node orders them: the tick first (the gait answers it meanwhile), then the
+        record of the force held up to it, the states and, every tenth step, the markers."""
+        self.clock.publish(self.clock_bytes.stamped(time_ns))
+        if self.bare:
+            return
+        if time_ns:
+            self.applied.publish(self.applied_bytes.stamped(time_ns - STEP_NS))
         for publisher, template in self.states:
             publisher.publish(template.stamped(time_ns))
-        if not self.bare and (time_ns // STEP_NS) % MARKER_EVERY == 0:
+        if (time_ns // STEP_NS) % MARKER_EVERY == 0:
             self.markers.publish(conversions.body_markers_bytes(self.marker_bytes, time_ns,
                                                                 self.endpoints))
+
+    def ask_again(self, time_ns):
+        """The tick alone, once more (as sim_node asks again for an answer it did not get)."""
         self.clock.publish(self.clock_bytes.stamped(time_ns))
 
-    def take_command(self, time_ns):
-        self.commands.take()
-        if not self.bare:
-            self.applied.publish(self.applied_bytes.stamped(time_ns))
+    def take_command(self, time_ns, timeout_s=10.0):
+        """Take commands, read as sim_node reads them, until the one that answers the tick of
+        ``time_ns`` (a tick asked for again may be answered twice)."""
+        while conversions.command_from_serialized(self.commands.take(timeout_s),
+                                                  N_LINKS)[1] != time_ns:
+            pass
 
 
 class GaitEnd:
@@ -114,10 +128,12 @@ class GaitEnd:
         self.commands = node.create_publisher(Float64MultiArray, 'link_forces',
                                               GAIT_COMMAND_QOS)
         self.message = Float64MultiArray()
+        self.forces = np.full(N_LINKS, 1.1)
 
     def answer(self):
-        tick = conversions.time_ns_of(deserialize_message(self.ticks.take(), Clock).clock)
-        self.commands.publish(conversions.forces_msg([1.1] * N_LINKS, self.message,
+        """Take the tick and answer it, read and written as gait_node does."""
+        tick = conversions.clock_time_ns_from_serialized(self.ticks.take())
+        self.commands.publish(conversions.forces_msg(self.forces, self.message,
                                                      answers_ns=tick))
 
 
@@ -179,11 +195,19 @@ def main():
     wait_until(lambda: sim.clock.get_subscription_count() >= (1 if args.bare else 2)
                and sim.commands.subscription.get_publisher_count() >= 1
                and all(p.get_subscription_count() >= 1 for p, _ in sim.states))
-    # Both ends matched both ways: a first exchange that the gait's end has heard.
+    # Matched as the simulator's end sees it, which the gait's end may not yet: the first tick
+    # goes again until it is answered.
     sim.publish_step(0)
-    if answer is not None:
-        answer()
-    sim.take_command(0)
+    for _ in range(FIRST_TICK_TRIES):
+        if answer is not None:
+            answer()
+        try:
+            sim.take_command(0, timeout_s=1.0)
+            break
+        except TimeoutError:
+            sim.ask_again(0)
+    else:
+        raise TimeoutError(f'the first tick was not answered in {FIRST_TICK_TRIES} tries')
     started = time.perf_counter()
     for k in range(1, args.steps + 1):
         sim.publish_step(k * STEP_NS)

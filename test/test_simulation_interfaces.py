@@ -26,7 +26,9 @@ pytestmark = pytest.mark.nodes
 HERE = Path(__file__).resolve().parent
 NODE = '/sim_node'
 OK = Result.RESULT_OK
-STATE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+# Deeper than every state of a run: the test takes them only while it spins, and a lock-step
+# sim_node runs ahead meanwhile (a reader of depth 1000 had lost the first of 2001 states).
+STATE_QOS = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 

@@ -42,6 +42,31 @@ def test_a_test_without_a_tier_or_with_two_fails_and_each_tier_is_timed(pytester
     assert 'tier untiered: 2 tests' in report.read_text()
 
 
+def test_the_summary_names_the_nodes_tests_that_took_too_long(pytester, monkeypatch):
+    import tiers
+    monkeypatch.delenv('MULTILEG_TIER_REPORT', raising=False)
+    monkeypatch.setattr(tiers, 'NODES_LIMIT_S', 0.05)
+    pytester.makeini(INI.replace('testpaths = test\n', ''))
+    pytester.makepyfile(test_probe='''
+        import time
+        import pytest
+
+        @pytest.mark.nodes
+        def test_long():
+            started = time.monotonic()
+            while time.monotonic() - started < 0.2:
+                time.sleep(0.05)
+
+        @pytest.mark.nodes
+        def test_short():
+            pass
+        ''')
+    result = pytester.runpytest_inprocess('-p', 'tiers')
+    result.assert_outcomes(passed=2)
+    result.stdout.re_match_lines([r'nodes tests over 0\.05 s: 1 of 2 \(slowest: '
+                                  r'test_probe\.py::test_long \d+\.\d s\)'])
+
+
 def test_an_unknown_marker_is_an_error(pytester):
     pytester.makeini(INI.replace('testpaths = test\n', ''))
     pytester.makepyfile(test_probe='''

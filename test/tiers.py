@@ -1,7 +1,9 @@
 """The suite's tiers (pytest.ini describes them): every test carries exactly one, and the time
 of each tier is summed and printed at the end of a run (and, where ``MULTILEG_TIER_REPORT``
-names a file, written there: ``.ci/run`` prints it for each environment)."""
+names a file, written there: ``.ci/run`` prints it for each environment), with the ``nodes``
+tests that took longer than a ``nodes`` test should."""
 
+import collections
 import os
 from pathlib import Path
 
@@ -9,6 +11,11 @@ import pytest
 
 # In the order the summary prints them.
 TIERS = ('quick', 'nodes', 'slow')
+# A nodes test should take under this [s] (pytest.ini); the summary names those that did not.
+# Reported, not failed: a test's time on a shared machine is no verdict on what it tests.
+NODES_LIMIT_S = 10.0
+# How many of the slowest such tests the summary names.
+NAMED_SLOWEST = 5
 
 
 def tiers_of(item):
@@ -31,11 +38,14 @@ class TierClock:
     def __init__(self):
         self.tests = dict.fromkeys(TIERS + ('untiered',), 0)
         self.seconds = dict.fromkeys(TIERS + ('untiered',), 0.0)
+        self.nodes_tests = collections.defaultdict(float)
 
     def pytest_runtest_logreport(self, report):
         tiers = [name for name in TIERS if name in report.keywords]
         tier = tiers[0] if len(tiers) == 1 else 'untiered'
         self.seconds[tier] += report.duration
+        if tier == 'nodes':
+            self.nodes_tests[report.nodeid] += report.duration
         if report.when == 'setup':
             self.tests[tier] += 1
 
@@ -44,6 +54,13 @@ class TierClock:
                  for tier, count in self.tests.items() if count]
         if not lines:
             return
+        over = sorted(((seconds, nodeid) for nodeid, seconds in self.nodes_tests.items()
+                       if seconds > NODES_LIMIT_S), reverse=True)
+        if self.nodes_tests:
+            named = ', '.join(f'{nodeid} {seconds:.1f} s'
+                              for seconds, nodeid in over[:NAMED_SLOWEST])
+            lines.append(f'nodes tests over {NODES_LIMIT_S:g} s: {len(over)} of '
+                         f'{len(self.nodes_tests)}' + (f' (slowest: {named})' if over else ''))
         terminalreporter.section('time by tier')
         for line in lines:
             terminalreporter.write_line(line)

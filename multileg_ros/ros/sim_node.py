@@ -379,10 +379,15 @@ class SimNode(Node):
         """Advance up to ``n_steps`` steps, publishing what falls due on the way."""
         self._publish_due(self.schedule.steps(n_steps))
 
-    def _publish_due(self, dues):
-        """Turn the events of a stretch of the run into messages and log lines."""
+    def _publish_due(self, dues, record=None):
+        """Turn the events of a stretch of the run into messages and log lines; ``record``
+        (:meth:`_applied_forces_record`), the force held over it, goes out after the tick
+        that ends it, which a lock-step gait answers meanwhile."""
         sim, schedule = self.sim, self.schedule
         for due in dues:
+            if record is not None and (Event.FORCES_TIMED_OUT in due or Event.FINISHED in due):
+                self._publish_applied_forces(record)
+                record = None
             if Event.FORCES_TIMED_OUT in due:
                 self._publish_applied_forces()
                 waited = (due.step_index - schedule.last_command_step) * sim.step_size
@@ -402,6 +407,9 @@ class SimNode(Node):
                 # Asked before the states go out: the gait node computes the command
                 # meanwhile.
                 self._publish_clock()
+                if record is not None:
+                    self._publish_applied_forces(record)
+                    record = None
             if Event.STATE in due:
                 self._publish_state(markers=Event.MARKERS in due)
             if Event.PROGRESS in due:
@@ -412,6 +420,8 @@ class SimNode(Node):
                                        f'{self.published_states} states; stopping')
             if Event.FINISHED in due:
                 self._finish()
+        if record is not None:
+            self._publish_applied_forces(record)
         self._settle_steps()
 
     def _finish(self):
@@ -482,15 +492,16 @@ class SimNode(Node):
             return
         taken = self.schedule.take_command(forces)
         self.accepted_commands += 1
-        if self.schedule.started:
-            self._publish_applied_forces()
-        if Event.FINISHED in taken:
-            self._finish()
-            return
+        record = self._applied_forces_record() if self.schedule.started else None
         if Event.RESUMED in taken:
             self.get_logger().info('link_forces resumed')
-        if self.lock_step:
-            self._publish_due(self.schedule.command_steps())
+        if self.lock_step and Event.FINISHED not in taken:
+            self._publish_due(self.schedule.command_steps(), record)
+            return
+        if record is not None:
+            self._publish_applied_forces(record)
+        if Event.FINISHED in taken:
+            self._finish()
 
     def _on_parameters_set(self, parameters):
         self.record.changed(parameters)
@@ -648,11 +659,14 @@ class SimNode(Node):
         if not self.lock_step:
             self._publish_clock()
 
-    def _publish_applied_forces(self):
+    def _applied_forces_record(self):
         """The force held from now on, stamped: the record that makes a bag's power exact."""
+        return self.applied_bytes.fill(self._stamp_ns(), effort=self.sim.forces)
+
+    def _publish_applied_forces(self, record=None):
+        """Publish ``record`` (``None``: :meth:`_applied_forces_record` of now)."""
         self.published_applied += 1
-        self.applied_pub.publish(self.applied_bytes.fill(self._stamp_ns(),
-                                                         effort=self.sim.forces))
+        self.applied_pub.publish(self._applied_forces_record() if record is None else record)
 
     def _await_command(self, again=False):
         """Lock-step: publish the current time once, which the gait node answers."""
