@@ -97,7 +97,7 @@ class SimulatorEnd:
     def publish_step(self, time_ns):
         """As sim_node orders them: the tick first (the gait answers it meanwhile), then the
         record of the force held up to it, the states and, every tenth step, the markers."""
-        self.clock.publish(self.clock_bytes.stamped(time_ns))
+        self.publish_tick(time_ns)
         if self.bare:
             return
         if time_ns:
@@ -108,8 +108,9 @@ class SimulatorEnd:
             self.markers.publish(conversions.body_markers_bytes(self.marker_bytes, time_ns,
                                                                 self.endpoints))
 
-    def ask_again(self, time_ns):
-        """The tick alone, once more (as sim_node asks again for an answer it did not get)."""
+    def publish_tick(self, time_ns):
+        """The /clock tick of ``time_ns`` (alone: as sim_node asks again for an answer it did
+        not get)."""
         self.clock.publish(self.clock_bytes.stamped(time_ns))
 
     def take_command(self, time_ns, timeout_s=10.0):
@@ -205,7 +206,7 @@ def main():
             sim.take_command(0, timeout_s=1.0)
             break
         except TimeoutError:
-            sim.ask_again(0)
+            sim.publish_tick(0)
     else:
         raise TimeoutError(f'the first tick was not answered in {FIRST_TICK_TRIES} tries')
     started = time.perf_counter()
