@@ -41,10 +41,12 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
 
-  <!-- The suite: pytest; the URDF check (yourdfpy, a pip key); the colcon build of the
-       install test; vermin has no rosdep key, so its test needs `pip install vermin`. -->
+  <!-- The suite: pytest, its files run in parallel by pytest-xdist (pytest.ini); the URDF
+       check (yourdfpy, a pip key); the colcon build of the install test; vermin has no rosdep
+       key, so its test needs `pip install vermin`. -->
   <test_depend>action_msgs</test_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-pytest-xdist</test_depend>
   <test_depend>python3-yourdfpy-pip</test_depend>
   <test_depend>python3-colcon-common-extensions</test_depend>
 

@@ -53,7 +53,7 @@ setup(
         'dask': ['dask[distributed]'],
         'video': ['imageio-ffmpeg'],
         'docs': DOCS,
-        'test': ['pytest', 'colcon-core', 'colcon-ros', 'colcon-python-setup-py',
+        'test': ['pytest', 'pytest-xdist', 'colcon-core', 'colcon-ros', 'colcon-python-setup-py',
                  'ros-ament-package', 'yourdfpy', 'vermin', 'imageio-ffmpeg', *DOCS],
     },
     zip_safe=True,

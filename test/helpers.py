@@ -56,14 +56,20 @@ def domains_in_use():
 _DOMAINS_IN_USE = domains_in_use()
 
 
-def fresh_domain_id():
-    """A ROS_DOMAIN_ID of this test alone (parallel pytest processes differ by pid), none
-    that a process running at the suite's start uses."""
-    for _ in range(100):
-        domain_id = 1 + (os.getpid() * 13 + next(_domain_counter)) % 100
-        if str(domain_id) not in _DOMAINS_IN_USE:
-            return domain_id
-    raise RuntimeError(f'ROS_DOMAIN_IDs 1-100 are all in use: {sorted(_DOMAINS_IN_USE)}')
+def fresh_domain_id(count=1):
+    """A ROS_DOMAIN_ID of this test alone (with ``count``, the first of that many in a row, as
+    ``multileg demo --domain-id`` takes one per gait), none that a process running at the
+    suite's start uses.  The workers of one ``pytest -n`` run draw from disjoint ranges of
+    1-100; separate pytest runs differ by pid."""
+    worker = int(os.environ.get('PYTEST_XDIST_WORKER', 'gw0')[len('gw'):])
+    span = 100 // int(os.environ.get('PYTEST_XDIST_WORKER_COUNT', '1'))
+    lowest = 1 + worker * span
+    for _ in range(span):
+        first = lowest + (os.getpid() * 13 + next(_domain_counter)) % (span - count + 1)
+        if not any(str(domain_id) in _DOMAINS_IN_USE for domain_id in range(first, first + count)):
+            return first
+    raise RuntimeError(f'no {count} free ROS_DOMAIN_ID(s) in a row in {lowest}-{lowest + span - 1}'
+                       f' (in use: {sorted(_DOMAINS_IN_USE)})')
 
 
 # Every process a test starts, so that one left running by a failed test is ended.

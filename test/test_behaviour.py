@@ -86,7 +86,7 @@ def reproduce(out):
 
 
 def lock_step_demo(out):
-    multileg('demo', '--out', out, '--t-end', '20', '--domain-id', min(fresh_domain_id(), 97))
+    multileg('demo', '--out', out, '--t-end', '20', '--domain-id', fresh_domain_id(3))
     recorded = {gait: bag_digests(out / gait) for gait in GAITS}
     recorded['metrics.json'] = digest((out / 'metrics.json').read_bytes())
     return recorded

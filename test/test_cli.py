@@ -98,7 +98,7 @@ def test_bad_arguments_give_one_line(tmp_path, args, message):
 
 @pytest.mark.slow
 def test_demo_records_bags_and_holds_the_claims(tmp_path):
-    base = min(fresh_domain_id(), 97)
+    base = fresh_domain_id(3)
     result = multileg('demo', '--out', tmp_path, '--t-end', '300', '--perturbation', '1e-6',
                       '--domain-id', base, timeout=1200)
     assert result.returncode == 0, result.stderr
@@ -199,7 +199,7 @@ def wait_until_gone(pids, timeout):
 ], ids=['run', 'demo'])
 def test_sigterm_to_the_command_alone_stops_the_nodes_it_started(tmp_path, command, started):
     """A supervisor signals the command, not its process group: no node may be left behind."""
-    domain = min(fresh_domain_id(), 97)
+    domain = fresh_domain_id(3)
     if command[0] == 'demo':
         command = command + ['--out', str(tmp_path / 'demo')]
     process = start_multileg(*command, '--domain-id', domain)

@@ -59,9 +59,12 @@ class TableRows(HTMLParser):
 
 
 def sphinx(builder, source, out):
-    return subprocess.run([sys.executable, '-m', 'sphinx', '-n', '-W', '--keep-going', '-b',
-                           builder, str(source), str(out)], capture_output=True, text=True,
-                          timeout=900)
+    """Build the site ``source`` with ``builder`` into ``out``; the builds of one source share
+    their doctrees (``doctrees/`` beside ``source``), so that a second builder reads no page
+    again, as ``.ci/run`` builds."""
+    return subprocess.run([sys.executable, '-m', 'sphinx', '-n', '-W', '--keep-going',
+                           '-d', str(source.parent / 'doctrees'), '-b', builder, str(source),
+                           str(out)], capture_output=True, text=True, timeout=900)
 
 
 def built_site():

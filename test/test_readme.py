@@ -30,7 +30,8 @@ def test_ci_runs_the_readme_set_up_and_test_command():
     assert tests in ci.splitlines()
     assert setup.endswith('multileg demo --out results')
     for environment in ('.venv', '.venv-jazzy'):
-        assert f'{environment}/bin/multileg interfaces build || exit 1' in ci.splitlines()
+        assert f'{environment}/bin/multileg interfaces build || exit 1' in [
+            line.strip() for line in ci.splitlines()]
     assert '.venv/bin/multileg interfaces build && ' in setup
 
 

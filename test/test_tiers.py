@@ -9,12 +9,15 @@ import pytest
 pytestmark = pytest.mark.quick
 
 INI = (Path(__file__).resolve().parent.parent / 'pytest.ini').read_text()
+# The suite's own settings for a probe suite in pytester's directory, run in this process.
+PROBE_INI = INI.replace('testpaths = test\n', '')
+PROBE_ARGS = ('-p', 'tiers', '-n', '0')
 
 
 def test_a_test_without_a_tier_or_with_two_fails_and_each_tier_is_timed(pytester,
                                                                           monkeypatch):
     monkeypatch.delenv('MULTILEG_TIER_REPORT', raising=False)
-    pytester.makeini(INI.replace('testpaths = test\n', ''))
+    pytester.makeini(PROBE_INI)
     pytester.makepyfile(test_probe='''
         import pytest
 
@@ -32,7 +35,7 @@ def test_a_test_without_a_tier_or_with_two_fails_and_each_tier_is_timed(pytester
         ''')
     report = pytester.path / 'tiers.txt'
     monkeypatch.setenv('MULTILEG_TIER_REPORT', str(report))
-    result = pytester.runpytest_inprocess('-p', 'tiers')
+    result = pytester.runpytest_inprocess(*PROBE_ARGS)
     result.assert_outcomes(passed=1, errors=2)
     result.stdout.re_match_lines([
         '.*' + re.escape('test_no_tier carries tier marker(s) none: give it exactly one of '
@@ -46,7 +49,7 @@ def test_the_summary_names_the_nodes_tests_that_took_too_long(pytester, monkeypa
     import tiers
     monkeypatch.delenv('MULTILEG_TIER_REPORT', raising=False)
     monkeypatch.setattr(tiers, 'NODES_LIMIT_S', 0.05)
-    pytester.makeini(INI.replace('testpaths = test\n', ''))
+    pytester.makeini(PROBE_INI)
     pytester.makepyfile(test_probe='''
         import time
         import pytest
@@ -61,14 +64,14 @@ def test_the_summary_names_the_nodes_tests_that_took_too_long(pytester, monkeypa
         def test_short():
             pass
         ''')
-    result = pytester.runpytest_inprocess('-p', 'tiers')
+    result = pytester.runpytest_inprocess(*PROBE_ARGS)
     result.assert_outcomes(passed=2)
     result.stdout.re_match_lines([r'nodes tests over 0\.05 s: 1 of 2 \(slowest: '
                                   r'test_probe\.py::test_long \d+\.\d s\)'])
 
 
 def test_an_unknown_marker_is_an_error(pytester):
-    pytester.makeini(INI.replace('testpaths = test\n', ''))
+    pytester.makeini(PROBE_INI)
     pytester.makepyfile(test_probe='''
         import pytest
 
@@ -76,6 +79,6 @@ def test_an_unknown_marker_is_an_error(pytester):
         def test_misspelt():
             pass
         ''')
-    result = pytester.runpytest_inprocess('-p', 'tiers')
+    result = pytester.runpytest_inprocess(*PROBE_ARGS)
     assert result.ret != 0
     result.stdout.fnmatch_lines(["*'quik' not found in `markers` configuration option*"])

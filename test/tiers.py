@@ -18,6 +18,11 @@ NODES_LIMIT_S = 10.0
 NAMED_SLOWEST = 5
 
 
+# About what a test of each tier takes here [s]: under ``pytest -n`` the files are handed to
+# the workers (a whole file each, pytest.ini) in the order of their summed costs, longest first.
+TIER_COST_S = {'quick': 0.3, 'nodes': 3.0, 'slow': 10.0}
+
+
 def tiers_of(item):
     """The tier markers ``item`` carries (module, class and its own), without repeats."""
     return sorted({mark.name for mark in item.iter_markers() if mark.name in TIERS})
@@ -31,9 +36,22 @@ def pytest_runtest_setup(item):
                     f'one of {", ".join(TIERS)} (see pytest.ini)', pytrace=False)
 
 
+def pytest_collection_modifyitems(items):
+    """Under ``pytest -n``, the files whose tests should take longest come first, so that no
+    long file is the last to start; in one process the order is the files' own."""
+    if not os.environ.get('PYTEST_XDIST_WORKER'):
+        return
+    cost = collections.defaultdict(float)
+    for item in items:
+        tiers = tiers_of(item)
+        cost[item.path] += TIER_COST_S[tiers[0]] if len(tiers) == 1 else 0.0
+    items.sort(key=lambda item: -cost[item.path])
+
+
 class TierClock:
     """Sums the time of each tier's tests (setup, call and teardown) and prints one line per
-    tier at the end: what each tier costs in one run of the whole suite."""
+    tier at the end: what each tier costs in one run of the whole suite (under ``pytest -n``,
+    the sum over the workers, which the first line says)."""
 
     def __init__(self):
         self.tests = dict.fromkeys(TIERS + ('untiered',), 0)
@@ -61,6 +79,10 @@ class TierClock:
                               for seconds, nodeid in over[:NAMED_SLOWEST])
             lines.append(f'nodes tests over {NODES_LIMIT_S:g} s: {len(over)} of '
                          f'{len(self.nodes_tests)}' + (f' (slowest: {named})' if over else ''))
+        workers = len(getattr(terminalreporter.config.option, 'tx', None) or ())
+        if workers > 1:
+            lines.insert(0, f'{workers} workers in parallel: a tier\'s time is its tests\' '
+                            'times summed')
         terminalreporter.section('time by tier')
         for line in lines:
             terminalreporter.write_line(line)
