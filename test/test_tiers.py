@@ -46,19 +46,25 @@ def test_a_test_without_a_tier_or_with_two_fails_and_each_tier_is_timed(pytester
 
 
 def test_the_summary_names_the_nodes_tests_that_took_too_long(pytester, monkeypatch):
-    import tiers
+    """The summary's limit against the times the reports carry, set by the probe's conftest
+    (each phase of test_long 4 s, 12 s in all; test_short none): no verdict on this machine's
+    speed."""
     monkeypatch.delenv('MULTILEG_TIER_REPORT', raising=False)
-    monkeypatch.setattr(tiers, 'NODES_LIMIT_S', 0.05)
     pytester.makeini(PROBE_INI)
+    pytester.makeconftest('''
+        import pytest
+
+        @pytest.hookimpl(hookwrapper=True)
+        def pytest_runtest_makereport(item, call):
+            outcome = yield
+            outcome.get_result().duration = 4.0 if item.name == 'test_long' else 0.0
+        ''')
     pytester.makepyfile(test_probe='''
-        import time
         import pytest
 
         @pytest.mark.nodes
         def test_long():
-            started = time.monotonic()
-            while time.monotonic() - started < 0.2:
-                time.sleep(0.05)
+            pass
 
         @pytest.mark.nodes
         def test_short():
@@ -66,8 +72,9 @@ def test_the_summary_names_the_nodes_tests_that_took_too_long(pytester, monkeypa
         ''')
     result = pytester.runpytest_inprocess(*PROBE_ARGS)
     result.assert_outcomes(passed=2)
-    result.stdout.re_match_lines([r'nodes tests over 0\.05 s: 1 of 2 \(slowest: '
-                                  r'test_probe\.py::test_long \d+\.\d s\)'])
+    result.stdout.re_match_lines([r'tier nodes: 2 tests, 12\.0 s',
+                                  r'nodes tests over 10 s: 1 of 2 \(slowest: '
+                                  r'test_probe\.py::test_long 12\.0 s\)'])
 
 
 def test_an_unknown_marker_is_an_error(pytester):
