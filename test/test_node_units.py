@@ -124,6 +124,34 @@ def test_a_command_beyond_max_force_is_refused(sim):
 
 
 @pytest.mark.nodes
+def test_a_state_the_middleware_refuses_is_lost_and_the_run_goes_on(sim, capfd):
+    """As Fast DDS now and then refuses a reliable writer's message once its reader's process
+    has stopped: the state is not counted, one warning says so, the closing line counts it."""
+    from multileg_ros.ros.node_main import PUBLISH_REFUSED, PublishRefused
+    joint_pub, offered = sim.joint_pub, []
+
+    class Refusing:
+        def publish(self, message):
+            offered.append(message)
+            if len(offered) <= 3:
+                raise PublishRefused('Failed to publish: cannot publish data, at rmw_publish.cpp')
+            joint_pub.publish(message)
+
+    sim.joint_pub = Refusing()
+    published_before, step_before = sim.published_states, sim.sim.step_index
+    capfd.readouterr()
+    sim._advance(500)
+    assert sim.sim.step_index == step_before + 500 and len(offered) > 3
+    assert sim.refused_messages == 3
+    assert sim.published_states - published_before == len(offered) - 3
+    warnings = [line for line in capfd.readouterr().err.splitlines() if PUBLISH_REFUSED in line]
+    assert len(warnings) == 1 and '[WARN]' in warnings[0], warnings
+    assert 'cannot publish data;' in warnings[0] and ', at ' not in warnings[0]
+    sim._finish()
+    assert f'{PUBLISH_REFUSED} 3' in capfd.readouterr().err
+
+
+@pytest.mark.nodes
 def test_non_finite_state_stops_integration_until_reset(sim):
     # A force no command may hold (max_force refuses it), set past the node's checks.
     sim.sim.forces = np.full(10, 1e308)

@@ -1,9 +1,11 @@
 """Every node exits 0 on SIGINT and SIGTERM whatever callback is running, logging nothing above
 INFO; the recorder's bag stays whole.  Many rounds, signals at random moments of busy runs.
 
-One warning is the middleware's, not the node's, and is allowed: the line of a process that
+Two warnings are the middleware's, not the node's, and are allowed: the line of a process that
 the teardown deadline ended while Fast DDS was still deleting its participant (see
-``multileg_ros.ros.teardown``; the process still exits 0 in time).
+``multileg_ros.ros.teardown``; the process still exits 0 in time), and sim_node's line for a
+message that Fast DDS refused to publish, now and then, once a reader's process had stopped
+(the message is lost, the run goes on).
 
 Each round first waits for what it assumes (states arriving, a first message recorded); only
 then does its random delay start.
@@ -17,7 +19,7 @@ import time
 
 import pytest
 
-from multileg_ros.ros.node_main import TEARDOWN_CUT_SHORT
+from multileg_ros.ros.node_main import PUBLISH_REFUSED, TEARDOWN_CUT_SHORT
 from helpers import (bag_counts, kill_showing_stacks, Output, recorder_counts,
                      start_console_script, start_recorder)
 
@@ -31,9 +33,9 @@ STATE_TOPICS = ('/joint_states', '/head_pose', '/head_twist')
 
 
 def above_info(text):
-    """The lines logged above INFO, but for the teardown deadline's."""
-    return [line for line in text.splitlines()
-            if ABOVE_INFO.search(line) and TEARDOWN_CUT_SHORT not in line]
+    """The lines logged above INFO, but for the middleware's two."""
+    return [line for line in text.splitlines() if ABOVE_INFO.search(line)
+            and TEARDOWN_CUT_SHORT not in line and PUBLISH_REFUSED not in line]
 
 
 def interrupt_and_check(processes, signal_number, outputs):

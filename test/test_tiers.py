@@ -1,6 +1,7 @@
 """Every test carries exactly one tier; a test that carries none or two fails, and a run says
 what each tier cost."""
 
+import json
 from pathlib import Path
 import re
 
@@ -12,6 +13,35 @@ INI = (Path(__file__).resolve().parent.parent / 'pytest.ini').read_text()
 # The suite's own settings for a probe suite in pytester's directory, run in this process.
 PROBE_INI = INI.replace('testpaths = test\n', '')
 PROBE_ARGS = ('-p', 'tiers', '-n', '0')
+# A probe conftest that sets the time [s] each phase of a test reports: PROBE_PHASE_S (JSON)
+# names a time per test, '*' for the others (else 0).
+TIMED_CONFTEST = '''
+    import json
+    import os
+
+    import pytest
+
+    @pytest.hookimpl(hookwrapper=True)
+    def pytest_runtest_makereport(item, call):
+        outcome = yield
+        seconds = json.loads(os.environ['PROBE_PHASE_S'])
+        outcome.get_result().duration = seconds.get(item.name, seconds.get('*', 0.0))
+'''
+# A probe file of three quick tests.
+THREE_QUICK_TESTS = '''
+    import pytest
+
+    pytestmark = pytest.mark.quick
+
+    def test_a():
+        pass
+
+    def test_b():
+        pass
+
+    def test_c():
+        pass
+'''
 
 
 def test_a_test_without_a_tier_or_with_two_fails_and_each_tier_is_timed(pytester,
@@ -51,14 +81,8 @@ def test_the_summary_names_the_nodes_tests_that_took_too_long(pytester, monkeypa
     speed."""
     monkeypatch.delenv('MULTILEG_TIER_REPORT', raising=False)
     pytester.makeini(PROBE_INI)
-    pytester.makeconftest('''
-        import pytest
-
-        @pytest.hookimpl(hookwrapper=True)
-        def pytest_runtest_makereport(item, call):
-            outcome = yield
-            outcome.get_result().duration = 4.0 if item.name == 'test_long' else 0.0
-        ''')
+    pytester.makeconftest(TIMED_CONFTEST)
+    monkeypatch.setenv('PROBE_PHASE_S', json.dumps({'test_long': 4.0}))
     pytester.makepyfile(test_probe='''
         import pytest
 
@@ -89,3 +113,51 @@ def test_an_unknown_marker_is_an_error(pytester):
     result = pytester.runpytest_inprocess(*PROBE_ARGS)
     assert result.ret != 0
     result.stdout.fnmatch_lines(["*'quik' not found in `markers` configuration option*"])
+
+
+def test_the_files_go_out_longest_first_by_their_last_times_else_by_their_tiers(pytester):
+    import tiers
+    pytester.makeini(PROBE_INI)
+    pytester.makepyfile(test_many_quick=THREE_QUICK_TESTS, test_one_slow='''
+        import pytest
+
+        @pytest.mark.slow
+        def test_long():
+            pass
+        ''')
+    items, _ = pytester.inline_genitems()
+
+    def order(seconds):
+        tiers.files_longest_first(items, seconds)
+        return [item.nodeid for item in items]
+
+    quick = ['test_many_quick.py::test_a', 'test_many_quick.py::test_b',
+             'test_many_quick.py::test_c']
+    slow = ['test_one_slow.py::test_long']
+    # Guessed: 10 s against 3 x 0.3 s.
+    assert order({}) == slow + quick
+    # Measured against guessed: 3 x 4 s against 10 s, and 5 s against 3 x 0.3 s.
+    assert order(dict.fromkeys(quick, 4.0)) == quick + slow
+    assert order(dict.fromkeys(slow, 5.0)) == slow + quick
+    # Measured: 3 x 2 s against 5 s.
+    assert order({**dict.fromkeys(quick, 2.0), **dict.fromkeys(slow, 5.0)}) == quick + slow
+
+
+def test_a_run_keeps_each_tests_time_in_the_cache_for_the_next_runs_order(pytester,
+                                                                           monkeypatch):
+    """Times set on the reports by the probe's conftest; a later run that selects one test
+    replaces that test's time and keeps the others'."""
+    import tiers
+    monkeypatch.delenv('MULTILEG_TIER_REPORT', raising=False)
+    pytester.makeini(PROBE_INI)
+    pytester.makeconftest(TIMED_CONFTEST)
+    pytester.makepyfile(test_probe=THREE_QUICK_TESTS)
+    kept = pytester.path / '.pytest_cache' / 'v' / tiers.SECONDS_KEY
+    monkeypatch.setenv('PROBE_PHASE_S', json.dumps({'*': 1.0}))
+    pytester.runpytest_inprocess(*PROBE_ARGS).assert_outcomes(passed=3)
+    assert json.loads(kept.read_text()) == {f'test_probe.py::test_{name}': 3.0 for name in 'abc'}
+    monkeypatch.setenv('PROBE_PHASE_S', json.dumps({'*': 0.5}))
+    pytester.runpytest_inprocess(*PROBE_ARGS, '-k', 'test_b').assert_outcomes(passed=1)
+    assert json.loads(kept.read_text()) == {'test_probe.py::test_a': 3.0,
+                                            'test_probe.py::test_b': 1.5,
+                                            'test_probe.py::test_c': 3.0}

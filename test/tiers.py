@@ -18,9 +18,11 @@ NODES_LIMIT_S = 10.0
 NAMED_SLOWEST = 5
 
 
-# About what a test of each tier takes here [s]: under ``pytest -n`` the files are handed to
-# the workers (a whole file each, pytest.ini) in the order of their summed costs, longest first.
+# About what a test of each tier takes here [s], for a test that has not run here before.
 TIER_COST_S = {'quick': 0.3, 'nodes': 3.0, 'slow': 10.0}
+# Where pytest's cache keeps each test's time [s] (setup, call and teardown) in its last run,
+# by node id.
+SECONDS_KEY = 'multileg/test_seconds'
 
 
 def tiers_of(item):
@@ -36,44 +38,66 @@ def pytest_runtest_setup(item):
                     f'one of {", ".join(TIERS)} (see pytest.ini)', pytrace=False)
 
 
-def pytest_collection_modifyitems(items):
-    """Under ``pytest -n``, the files whose tests should take longest come first, so that no
-    long file is the last to start; in one process the order is the files' own."""
-    if not os.environ.get('PYTEST_XDIST_WORKER'):
-        return
+def files_longest_first(items, seconds):
+    """Sort ``items`` (in place, stably) so that the files whose selected tests take longest
+    come first: a test takes what it took in its last run (``seconds``, by node id), else its
+    tier's :data:`TIER_COST_S`."""
     cost = collections.defaultdict(float)
     for item in items:
         tiers = tiers_of(item)
-        cost[item.path] += TIER_COST_S[tiers[0]] if len(tiers) == 1 else 0.0
+        guess = TIER_COST_S[tiers[0]] if len(tiers) == 1 else 0.0
+        cost[item.path] += seconds.get(item.nodeid, guess)
     items.sort(key=lambda item: -cost[item.path])
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_collection_modifyitems(config, items):
+    """Under ``pytest -n``, the workers are handed whole files (pytest.ini) longest first, so
+    that no long file is the last to start; in one process the order is the files' own.  Last,
+    so that only the tests that ``-m`` and ``-k`` selected count."""
+    if not os.environ.get('PYTEST_XDIST_WORKER'):
+        return
+    cache = getattr(config, 'cache', None)
+    files_longest_first(items, cache.get(SECONDS_KEY, {}) if cache is not None else {})
 
 
 class TierClock:
     """Sums the time of each tier's tests (setup, call and teardown) and prints one line per
     tier at the end: what each tier costs in one run of the whole suite (under ``pytest -n``,
-    the sum over the workers, which the first line says)."""
+    the sum over the workers, which the first line says).  The run that drives the tests
+    (not a worker) keeps each test's time in pytest's cache, for the next run's order."""
 
     def __init__(self):
         self.tests = dict.fromkeys(TIERS + ('untiered',), 0)
         self.seconds = dict.fromkeys(TIERS + ('untiered',), 0.0)
-        self.nodes_tests = collections.defaultdict(float)
+        self.test_seconds = collections.defaultdict(float)
+        self.nodes_tests = set()
 
     def pytest_runtest_logreport(self, report):
         tiers = [name for name in TIERS if name in report.keywords]
         tier = tiers[0] if len(tiers) == 1 else 'untiered'
         self.seconds[tier] += report.duration
-        if tier == 'nodes':
-            self.nodes_tests[report.nodeid] += report.duration
+        self.test_seconds[report.nodeid] += report.duration
         if report.when == 'setup':
             self.tests[tier] += 1
+            if tier == 'nodes':
+                self.nodes_tests.add(report.nodeid)
+
+    def pytest_sessionfinish(self, session):
+        cache = getattr(session.config, 'cache', None)
+        if cache is None or hasattr(session.config, 'workerinput') or not self.test_seconds:
+            return
+        known = cache.get(SECONDS_KEY, {})
+        known.update(self.test_seconds)
+        cache.set(SECONDS_KEY, known)
 
     def pytest_terminal_summary(self, terminalreporter):
         lines = [f'tier {tier}: {count} tests, {self.seconds[tier]:.1f} s'
                  for tier, count in self.tests.items() if count]
         if not lines:
             return
-        over = sorted(((seconds, nodeid) for nodeid, seconds in self.nodes_tests.items()
-                       if seconds > NODES_LIMIT_S), reverse=True)
+        over = sorted(((self.test_seconds[nodeid], nodeid) for nodeid in self.nodes_tests
+                       if self.test_seconds[nodeid] > NODES_LIMIT_S), reverse=True)
         if self.nodes_tests:
             named = ', '.join(f'{nodeid} {seconds:.1f} s'
                               for seconds, nodeid in over[:NAMED_SLOWEST])

@@ -12,6 +12,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.signals import SignalHandlerOptions
 
 from multileg_ros.ros.teardown import arm_exit_deadline
@@ -26,6 +27,11 @@ TEARDOWN_CUT_SHORT = 'had not finished deleting the DDS participant'
 # published before it tears them down: at the end of its run, and after SIGINT or SIGTERM.
 DRAIN_LIMIT_WALL = 5.0
 STOP_DRAIN_LIMIT_WALL = 1.0
+# What a publish raises when the middleware refuses the message: Fast DDS does, now and then,
+# for a reliable writer whose reader has just gone (its process stopped).
+PublishRefused = _rclpy.RCLError
+# The words of the warning a node logs then (tests look for it).
+PUBLISH_REFUSED = 'the middleware refused'
 # Timers that pace work in wall time, whatever use_sim_time says.
 STEADY_CLOCK = Clock(clock_type=ClockType.STEADY_TIME)
 

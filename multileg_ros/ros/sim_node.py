@@ -22,7 +22,8 @@ from multileg_ros.ros import records
 from multileg_ros.ros.interfaces import (create_publishers, PARAMETERS_RECORD, ParametersRecord,
                                          PUBLISHES, ServiceSpec, SUBSCRIBES, topic_named,
                                          TopicSpec)
-from multileg_ros.ros.node_main import PolledCallbackGroup, run_node, STEADY_CLOCK, take_held
+from multileg_ros.ros.node_main import (PolledCallbackGroup, PUBLISH_REFUSED, PublishRefused,
+                                        run_node, STEADY_CLOCK, take_held)
 from multileg_ros.ros.node_parameters import ParameterSpec
 from multileg_ros.ros.urdf import chain_urdf, joint_names, link_names
 from multileg_ros.core.stepped_body import ChainSimulator
@@ -293,6 +294,7 @@ class SimNode(Node):
         self.published_states = 0
         self.published_applied = 0
         self.published_clock = 0
+        self.refused_messages = 0
         self.timer = None
         self.wall_origin_ns = None
         self.wait_for_subscribers = values['wait_for_subscribers']
@@ -432,7 +434,9 @@ class SimNode(Node):
             f'applied_forces {self.published_applied}{clock}; link_forces taken '
             f'{self.accepted_commands}, rejected {self.rejected_commands}'
             + (f'; ticks asked again {self.schedule.asked_again}, answers to an earlier tick '
-               f'ignored {self.stale_answers}' if self.lock_step else ''))
+               f'ignored {self.stale_answers}' if self.lock_step else '')
+            + (f'; messages {PUBLISH_REFUSED} {self.refused_messages}'
+               if self.refused_messages else ''))
 
     @property
     def finished(self):
@@ -636,7 +640,14 @@ class SimNode(Node):
 
     # -- output -----------------------------------------------------------------------------
     def _publish_state(self, markers):
-        self.published_states += 1
+        try:
+            self._send_state(markers)
+        except PublishRefused as error:
+            self._refused('a state', error)
+        else:
+            self.published_states += 1
+
+    def _send_state(self, markers):
         sim = self.sim
         stamp = self._stamp_ns()
         sim.joint_readout(out=self.joint_fields)
@@ -659,14 +670,27 @@ class SimNode(Node):
         if not self.lock_step:
             self._publish_clock()
 
+    def _refused(self, what, error):
+        """A message the middleware would not take is lost, and the run goes on: one warning
+        every few seconds, and the count in the closing line."""
+        self.refused_messages += 1
+        reason = str(error).split(', at ')[0]
+        self.get_logger().warning(
+            f'{PUBLISH_REFUSED} {what} at t = {self.sim.time:g} s ({reason}; a reader that has '
+            'just gone?); the run goes on', throttle_duration_sec=5.0)
+
     def _applied_forces_record(self):
         """The force held from now on, stamped: the record that makes a bag's power exact."""
         return self.applied_bytes.fill(self._stamp_ns(), effort=self.sim.forces)
 
     def _publish_applied_forces(self, record=None):
         """Publish ``record`` (``None``: :meth:`_applied_forces_record` of now)."""
-        self.published_applied += 1
-        self.applied_pub.publish(self._applied_forces_record() if record is None else record)
+        try:
+            self.applied_pub.publish(self._applied_forces_record() if record is None else record)
+        except PublishRefused as error:
+            self._refused('an applied_forces record', error)
+        else:
+            self.published_applied += 1
 
     def _await_command(self, again=False):
         """Lock-step: publish the current time once, which the gait node answers."""
@@ -674,9 +698,15 @@ class SimNode(Node):
             self._publish_clock()
 
     def _publish_clock(self):
+        """Publish the current time; in lock-step a tick that is lost is sent again
+        (``LOCK_STEP_RETRY_WALL``)."""
         if self.clock_pub is not None:
-            self.published_clock += 1
-            self.clock_pub.publish(self.clock_bytes.stamped(self._stamp_ns()))
+            try:
+                self.clock_pub.publish(self.clock_bytes.stamped(self._stamp_ns()))
+            except PublishRefused as error:
+                self._refused('a /clock message', error)
+            else:
+                self.published_clock += 1
 
 
 def main(args=None):
