@@ -259,9 +259,13 @@ def test_pause_reset_and_sigint(participant, domain_id):
 def test_command_flood_keeps_the_step_and_publish_rate(participant, domain_id, kind, flooders):
     """Other processes flood link_forces as fast as they can; at a listener that does
     nothing else, the real-time sim's 100 Hz states keep arriving (counted by arrival, not by
-    stamp: a node that stalled and caught up in a burst fails) and ~/pause answers.  Its
-    subject is timing: its margins (95 % of the states due, no gap of 0.5 s, an answer within
-    2 s) are what it tests."""
+    stamp: a node that stalled and caught up in a burst fails) and ~/pause answers, asked once
+    every ten states through the flood.  Its subject is timing: its margins (95 % of the states
+    due, no gap of 0.5 s, the median answer within 0.5 s) are what it tests.  A request can
+    wait for the middleware: when the flood fills sim_node's shared-memory queue, the request
+    is dropped there and sent again at its writer's next heartbeat (Fast DDS: every 3 s), so
+    one answer in a few hundred takes up to 3 s, and more if it is dropped again; every
+    answer is to come within 10 s."""
     import subprocess
     import sys
     from multileg_ros.cli.processes import ros_environment
@@ -282,13 +286,19 @@ def test_command_flood_keeps_the_step_and_publish_rate(participant, domain_id, k
         participant.spin_until(lambda: all(o.lines for o in outputs), 30.0, 'the flood')
         start = time.monotonic()
         pause = participant.node.create_client(SetBool, '/sim_node/pause')
-        participant.spin_for(1.0)
-        asked = time.monotonic()
-        answer = pause.call_async(SetBool.Request(data=False))
-        participant.spin_until(answer.done, 4.0, 'an answer of ~/pause during the flood')
-        answered_after = time.monotonic() - asked
-        participant.spin_until(lambda: all(p.poll() is not None for p in flood), 30.0,
-                               'the flooders to finish')
+        participant.spin_until(pause.service_is_ready, 10.0, '~/pause during the flood')
+
+        def flooding():
+            return any(process.poll() is None for process in flood)
+
+        answer_times = []
+        while flooding():
+            asked, states_then = time.monotonic(), len(arrivals)
+            answer = pause.call_async(SetBool.Request(data=False))
+            participant.spin_until(answer.done, 10.0, 'an answer of ~/pause during the flood')
+            answer_times.append(time.monotonic() - asked)
+            participant.spin_until(lambda: len(arrivals) >= states_then + 10 or not flooding(),
+                                   30.0, 'ten more states')
         end = time.monotonic()
         reports = [output.text().split('\n')[1].split() for output in outputs]
     finally:
@@ -303,7 +313,7 @@ def test_command_flood_keeps_the_step_and_publish_rate(participant, domain_id, k
     assert len(window) >= 0.95 * due, (f'{len(window)} of {due:.0f} states arrived at '
                                        f'{rate:.0f} commands/s')
     assert np.max(gaps) < 0.5, f'states stopped for {np.max(gaps):.2f} s'
-    assert answered_after < 2.0
+    assert np.median(answer_times) < 0.5, f'answers of ~/pause: {np.round(answer_times, 3)}'
     if kind == 'valid':
         assert 'rejected link_forces' not in log
     else:

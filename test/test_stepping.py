@@ -135,11 +135,18 @@ def test_lock_step_asks_again_after_a_second_of_silence():
     assert schedule.retry() == Event.COMMAND_DUE and schedule.asked_again == 1
 
 
-def test_pacing_follows_the_wall_clock_and_skips_ahead_beyond_a_second_behind():
+def paced_run(real_time_factor):
+    """A started real-time run of 1 ms steps on a fake wall clock: the clock, the body and
+    the schedule."""
     clock = FakeClock()
     sim = simulator(0.001)
-    schedule = RunSchedule(sim, 100.0, real_time_factor=2.0, clock=clock)
+    schedule = RunSchedule(sim, 100.0, real_time_factor=real_time_factor, clock=clock)
     schedule.start()
+    return clock, sim, schedule
+
+
+def test_pacing_follows_the_wall_clock_and_skips_ahead_beyond_a_second_behind():
+    clock, sim, schedule = paced_run(2.0)
     clock.now += 0.05
     assert sum(Event.STATE in due for due in schedule.paced()) == 10
     assert sim.step_index == 100
@@ -150,6 +157,23 @@ def test_pacing_follows_the_wall_clock_and_skips_ahead_beyond_a_second_behind():
     schedule.pause(True)
     clock.now += 1.0
     assert list(schedule.paced()) == [] and sim.step_index == 2100
+
+
+def test_a_resume_keeps_a_running_run_on_the_wall_clock_and_a_paused_one_goes_on_from_now():
+    clock, sim, schedule = paced_run(1.0)
+    clock.now += 0.0105
+    list(schedule.paced())
+    assert sim.step_index == 10
+    schedule.pause(False)  # running already: the half step the wall clock has begun stays due
+    clock.now += 0.0005
+    list(schedule.paced())
+    assert sim.step_index == 11
+    schedule.pause(True)
+    clock.now += 1.0
+    schedule.pause(False)
+    clock.now += 0.002
+    list(schedule.paced())
+    assert sim.step_index == 13
 
 
 def test_a_non_finite_state_stops_the_run_until_reset():

@@ -2,10 +2,13 @@
 what each tier cost."""
 
 import json
+import os
 from pathlib import Path
 import re
 
 import pytest
+
+import tiers
 
 pytestmark = pytest.mark.quick
 
@@ -161,3 +164,11 @@ def test_a_run_keeps_each_tests_time_in_the_cache_for_the_next_runs_order(pytest
     assert json.loads(kept.read_text()) == {'test_probe.py::test_a': 3.0,
                                             'test_probe.py::test_b': 1.5,
                                             'test_probe.py::test_c': 3.0}
+
+
+def test_auto_starts_a_worker_per_core_and_one_more_unless_the_environment_says(monkeypatch):
+    monkeypatch.delenv('PYTEST_XDIST_AUTO_NUM_WORKERS', raising=False)
+    monkeypatch.setattr(os, 'sched_getaffinity', lambda pid: {0, 1})
+    assert tiers.pytest_xdist_auto_num_workers(None) == 3
+    monkeypatch.setenv('PYTEST_XDIST_AUTO_NUM_WORKERS', '1')
+    assert tiers.pytest_xdist_auto_num_workers(None) is None

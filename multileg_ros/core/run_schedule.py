@@ -206,9 +206,12 @@ class RunSchedule:
         self.step_budget = 0
 
     def pause(self, paused):
+        """Hold the run (``paused``) or let it go on; a run let go after a pause goes on from
+        now on the wall clock, one that runs already keeps its pace."""
+        resumed = self.paused and not paused
         self.paused = bool(paused)
         self.step_budget = 0
-        if not self.paused:
+        if resumed:
             self.anchor()
 
     def step_paused(self, n_steps):
