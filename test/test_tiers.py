@@ -166,9 +166,12 @@ def test_a_run_keeps_each_tests_time_in_the_cache_for_the_next_runs_order(pytest
                                             'test_probe.py::test_c': 3.0}
 
 
-def test_auto_starts_a_worker_per_core_and_one_more_unless_the_environment_says(monkeypatch):
+def test_auto_starts_a_worker_per_core_and_one_more_unless_the_environment_says(pytester,
+                                                                                monkeypatch):
     monkeypatch.delenv('PYTEST_XDIST_AUTO_NUM_WORKERS', raising=False)
     monkeypatch.setattr(os, 'sched_getaffinity', lambda pid: {0, 1})
-    assert tiers.pytest_xdist_auto_num_workers(None) == 3
+    workers = {selection: tiers.pytest_xdist_auto_num_workers(pytester.parseconfig(*selection))
+               for selection in [(), ('-m', 'quick'), ('-m', 'nodes'), ('-m', 'not slow')]}
+    assert workers == {(): 3, ('-m', 'quick'): 2, ('-m', 'nodes'): 3, ('-m', 'not slow'): 3}
     monkeypatch.setenv('PYTEST_XDIST_AUTO_NUM_WORKERS', '1')
-    assert tiers.pytest_xdist_auto_num_workers(None) is None
+    assert tiers.pytest_xdist_auto_num_workers(pytester.parseconfig()) is None

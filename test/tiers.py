@@ -54,10 +54,12 @@ def files_longest_first(items, seconds):
 def pytest_xdist_auto_num_workers(config):
     """``pytest -n auto`` starts a worker per core and one more (pytest.ini caps them at 4): a
     nodes test waits for real-time runs for much of its time, so a worker fewer would leave a
-    core idle then.  ``PYTEST_XDIST_AUTO_NUM_WORKERS`` sets the number, as in pytest-xdist."""
+    core idle then.  ``-m quick`` waits for none: a worker per core.
+    ``PYTEST_XDIST_AUTO_NUM_WORKERS`` sets the number, as in pytest-xdist."""
     if os.environ.get('PYTEST_XDIST_AUTO_NUM_WORKERS'):
         return None
-    return len(os.sched_getaffinity(0)) + 1
+    cores = len(os.sched_getaffinity(0))
+    return cores if config.getoption('markexpr').strip() == 'quick' else cores + 1
 
 
 @pytest.hookimpl(trylast=True)
