@@ -184,6 +184,36 @@ def test_a_sweep_over_a_controller_parameter_resumes(tmp_path):
 
 
 @pytest.mark.nodes
+def test_a_controller_whose_readers_match_after_the_first_state_still_answers(participant,
+                                                                                domain_id):
+    """Discovery brings a node's writers and readers apart: a lock-step sim_node may see a
+    driver's link_forces writer, find no reader of its states yet and publish its first
+    state.  Here the test's own link_forces writer, which never writes, is that driver; the
+    controller started after that first state still gets it (its lock-step readers are
+    transient-local) and answers every tick to the run's end."""
+    from std_msgs.msg import Float64MultiArray
+    from multileg_ros.ros.gait_node import COMMAND_QOS
+    sim = start_console_script('sim_node', {'lock_step': True, 'steps_per_command': 5,
+                                            'publish_rate': 20.0, 'duration': 2.0},
+                               domain_id)
+    sim_output = Output(sim)
+    participant.node.create_publisher(Float64MultiArray, 'link_forces', COMMAND_QOS)
+    driver = None
+    try:
+        participant.spin_until(lambda: 'lock-step: 5 step(s)' in sim_output.text(), 60.0,
+                               'sim_node to start on the silent driver')
+        driver = start_console_script('controller_node', {'lock_step': True,
+                                                          'controller': HEAD_SPEED},
+                                      domain_id)
+        participant.spin_until(lambda: sim.poll() is not None, 60.0, 'the end of the run')
+    finally:
+        driver_log = stop(driver)[1] if driver is not None else ''
+        status, log = stop(sim, output=sim_output)
+    assert status == 0, log + driver_log
+    assert 'link_forces taken 41, rejected 0' in log, log + driver_log
+
+
+@pytest.mark.nodes
 def test_a_lock_step_sim_node_started_first_waits_for_its_controller(domain_id):
     """sim_node publishes its first state once a driver is there and hears it: a controller
     commands from that state, which is not published again when its tick is asked again."""

@@ -9,9 +9,11 @@ tick, waiting for that state whichever of the messages comes first: the run is t
 offline run of :func:`multileg_ros.core.offline.run`, number for number.
 """
 
+from dataclasses import replace
+
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -29,13 +31,20 @@ from multileg_ros.ros.node_parameters import ParameterSpec
 
 NODE_NAME = 'controller_node'
 STATE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+# In lock-step the states' readers are transient-local, as sim_node's writers are: a reader
+# that matched only after sim_node's first state (discovery brings a node's readers and
+# writers apart, so sim_node may see this node's link_forces writer first) still gets that
+# state, which the first tick's answer needs.
+LOCK_STEP_STATE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
 STATE_TOPICS = ('joint_states', 'head_pose', 'head_twist')
 # States of this many stamps wait for the rest of their messages; older ones are dropped.
 KEPT_STAMPS = 50
 
 TOPICS = (
     TopicSpec('joint_states', JointState, STATE_QOS, SUBSCRIBES,
-              'the joints of the state the controller sees'),
+              'the joints of the state the controller sees (the three state topics in '
+              'lock_step: transient-local, so that the first state is not missed)'),
     TopicSpec('head_pose', PoseStamped, STATE_QOS, SUBSCRIBES, 'the head of that state'),
     TopicSpec('head_twist', TwistStamped, STATE_QOS, SUBSCRIBES,
               "the head's velocity in that state"),
@@ -81,10 +90,9 @@ class ControllerNode(Node):
         self.answered = None  # (tick, forces) of the last tick answered
         self.last_stamp_used = None
         self.command_msg = Float64MultiArray()
-        # The states' readers first: a lock-step sim_node that sees this node's link_forces
-        # writer then finds them too, and publishes its first state once they have matched.
+        state_qos = LOCK_STEP_STATE_QOS if values['lock_step'] else STATE_QOS
         for name in STATE_TOPICS:
-            topic_named(TOPICS, name).subscribe(
+            replace(topic_named(TOPICS, name), qos=state_qos).subscribe(
                 self, lambda msg, topic=name: self._on_state(topic, msg))
         publishers = create_publishers(self, TOPICS)
         self.publisher = publishers['link_forces']
