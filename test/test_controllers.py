@@ -15,6 +15,11 @@ from helpers import (fresh_domain_id, lock_step_recording, multileg, Output,
                      start_console_script, stop)
 
 HEAD_SPEED = 'multileg_ros.example_controllers.head_speed:HeadSpeedPI'
+# A lock-step run of 2 s, a command every 5 steps of 0.01 s, and what sim_node's closing line
+# says of its commands: one per 0.05 s, the final time's among them.
+SHORT_LOCK_STEP_RUN = {'lock_step': True, 'steps_per_command': 5, 'publish_rate': 20.0,
+                       'duration': 2.0}
+SHORT_RUN_COMMANDS = 'link_forces taken 41, rejected 0'
 PHASE_FEEDBACK = 'multileg_ros.example_controllers.phase_feedback:PhaseFeedbackGait'
 FAILING = f'{Path(__file__).parent / "controller_examples.py"}:Failing'
 PARAMS = ChainParameters()
@@ -193,9 +198,7 @@ def test_a_controller_whose_readers_match_after_the_first_state_still_answers(pa
     transient-local) and answers every tick to the run's end."""
     from std_msgs.msg import Float64MultiArray
     from multileg_ros.ros.gait_node import COMMAND_QOS
-    sim = start_console_script('sim_node', {'lock_step': True, 'steps_per_command': 5,
-                                            'publish_rate': 20.0, 'duration': 2.0},
-                               domain_id)
+    sim = start_console_script('sim_node', SHORT_LOCK_STEP_RUN, domain_id)
     sim_output = Output(sim)
     participant.node.create_publisher(Float64MultiArray, 'link_forces', COMMAND_QOS)
     driver = None
@@ -210,16 +213,14 @@ def test_a_controller_whose_readers_match_after_the_first_state_still_answers(pa
         driver_log = stop(driver)[1] if driver is not None else ''
         status, log = stop(sim, output=sim_output)
     assert status == 0, log + driver_log
-    assert 'link_forces taken 41, rejected 0' in log, log + driver_log
+    assert SHORT_RUN_COMMANDS in log, log + driver_log
 
 
 @pytest.mark.nodes
 def test_a_lock_step_sim_node_started_first_waits_for_its_controller(domain_id):
     """sim_node publishes its first state once a driver is there and hears it: a controller
     commands from that state, which is not published again when its tick is asked again."""
-    sim = start_console_script('sim_node', {'lock_step': True, 'steps_per_command': 5,
-                                            'publish_rate': 20.0, 'duration': 2.0},
-                               domain_id)
+    sim = start_console_script('sim_node', SHORT_LOCK_STEP_RUN, domain_id)
     sim_output = Output(sim)
     driver = None
     try:
@@ -233,4 +234,4 @@ def test_a_lock_step_sim_node_started_first_waits_for_its_controller(domain_id):
             stop(driver)
         status, log = stop(sim, output=sim_output)
     assert status == 0, log
-    assert 'link_forces taken 41, rejected 0' in log, log
+    assert SHORT_RUN_COMMANDS in log, log
