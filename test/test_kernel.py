@@ -62,6 +62,10 @@ def test_the_wave_is_the_papers_travelling_wave():
     kernel.wave_forces_into(wave_array([gait])[0], 1.234, out)
     np.testing.assert_array_equal(out, gait.forces(1.234, 12))
     assert gait.forces(2.0, 12).shape == (12,) and gait.forces(times[:2], 5).shape == (2, 5)
+    forces_at = gait.sampler(12)
+    for time, forces in zip(times, gait.forces(times, 12)):
+        np.testing.assert_array_equal(forces_at(time), forces)
+    assert forces_at(0.5) is forces_at(1.5)  # one array, written again at each call
 
 
 @pytest.mark.parametrize('hold_interval', [0.01, 0.05])

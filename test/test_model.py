@@ -74,6 +74,22 @@ def mechanical_energy(result):
             + model.spring_energy(result.q, result.params))
 
 
+def test_link_endpoints_walk_the_links_from_the_head():
+    """Each end is the one before it less ``link_length`` along its link's axis, the head
+    point first; one body or a batch of them."""
+    params = ChainParameters(n_links=7, link_length=0.6)
+    rng = np.random.default_rng(11)
+    bodies = rng.normal(size=(3, 4, params.n_coordinates)) * 2.0
+    ends = model.link_endpoints(bodies, params)
+    assert ends.shape == (3, 4, 8, 2)
+    for q, body_ends in zip(bodies.reshape(-1, params.n_coordinates), ends.reshape(-1, 8, 2)):
+        expected = [q[:2]]
+        for theta in q[2:]:
+            expected.append(expected[-1] - 0.6 * np.array([np.cos(theta), np.sin(theta)]))
+        np.testing.assert_allclose(body_ends, expected, rtol=0, atol=1e-13)
+        np.testing.assert_array_equal(model.link_endpoints(q, params), body_ends)
+
+
 def test_unforced_energy_never_increases():
     params = ChainParameters()
     state0 = bent_state(params, np.random.default_rng(3))

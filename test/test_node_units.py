@@ -177,6 +177,7 @@ def test_gait_node_switch_keeps_phase(context):
         before = node.gait.forces(t_ns * 1e-9, 10)
         assert node.set_parameters([Parameter('gait', value='retrograde')])[0].successful
         after = node.gait.forces(t_ns * 1e-9, 10)
+        np.testing.assert_array_equal(node.forces_at(t_ns * 1e-9), after)
         # Head link: the two waves differ only in the sign of the per-link lag.
         phase = 2 * math.pi * t_ns * 1e-9 / 6
         assert before[0] == pytest.approx(1.1 * math.sin(phase + 2 * math.pi / 10) + 1.1)

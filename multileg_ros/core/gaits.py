@@ -113,6 +113,27 @@ class WaveGait:
         times = np.asarray(time, dtype=float)
         return sampled_forces([self], times, n_links)[:, 0].reshape(times.shape + (n_links,))
 
+    def sampler(self, n_links):
+        """:meth:`forces` of one time at a time, for a caller that asks at every step.
+
+        Returns
+        -------
+        callable
+            ``forces_at(time)``: the ``n_links`` forces at ``time`` [s], the values
+            :meth:`forces` gives, written into one array that the next call overwrites.
+        """
+        from multileg_ros.core import kernel
+        waves = wave_array([self])
+        times = np.zeros(1)
+        out = np.empty((1, 1, n_links))
+        forces = out[0, 0]
+
+        def forces_at(time):
+            times[0] = time
+            kernel.wave_samples_into(waves, times, 0.0, out)
+            return forces
+        return forces_at
+
     @property
     def peak_force(self):
         """The largest force on any link at any time, ``amplitude + |offset|``."""

@@ -222,10 +222,15 @@ def com_positions(q, params):
 def link_endpoints(q, params):
     """Front ends of links 1..N followed by the tail end, shape ``(..., N+1, 2)``."""
     q = np.asarray(q, dtype=float)
-    axis, _ = _unit_vectors(q[..., 2:])
-    steps = np.cumsum(axis, axis=-2)
-    head = q[..., None, :2]
-    return np.concatenate((head, head - params.link_length * steps), axis=-2)
+    theta = q[..., 2:]
+    ends = np.empty(q.shape[:-1] + (theta.shape[-1] + 1, 2))
+    ends[..., 0, :] = q[..., :2]
+    steps = ends[..., 1:, :]  # filled in place: sim_node draws the body at its marker rate
+    np.cumsum(np.cos(theta), axis=-1, out=steps[..., 0])
+    np.cumsum(np.sin(theta), axis=-1, out=steps[..., 1])
+    np.multiply(params.link_length, steps, out=steps)
+    np.subtract(q[..., None, :2], steps, out=steps)
+    return ends
 
 
 def com_velocities(q, qd, params):

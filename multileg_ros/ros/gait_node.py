@@ -78,10 +78,10 @@ class GaitNode(Node):
         values = node_parameters.declare(self, NODE_NAME, PARAMETERS, check_parameters,
                                          self._on_parameters_set)
         self.n_links = values['n_links']
-        self.gait = gait_from_values(values)
+        self._use_gait(gait_from_values(values))
         # The compiled wave is loaded (on a first start, compiled) now rather than in the first
         # answer, which a lock-step sim_node would otherwise ask for again.
-        self.gait.forces(0.0, self.n_links)
+        self.forces_at(0.0)
         publishers = create_publishers(self, TOPICS)
         self.publisher = publishers['link_forces']
         self.record = ParametersRecord(self, NODE_NAME, values, publishers[records.TOPIC])
@@ -105,13 +105,18 @@ class GaitNode(Node):
         if changed.keys() & {'gait', *WAVE_FIELDS}:
             values = {name: changed.get(name, self.get_parameter(name).value)
                       for name in ('gait', 'max_force') + WAVE_FIELDS}
-            self.gait = gait_from_values(values)
+            self._use_gait(gait_from_values(values))
             self.get_logger().info(f'switched to the {self.gait.name} gait')
+
+    def _use_gait(self, gait):
+        """Drive the commands with ``gait`` from now on."""
+        self.gait = gait
+        self.forces_at = gait.sampler(self.n_links)
 
     def publish_at(self, time_ns, answers=False):
         """Publish the command for ``time_ns``; ``answers``: naming it as the answer to the
         lock-step tick of that time."""
-        forces = self.gait.forces(time_ns * 1e-9, self.n_links)
+        forces = self.forces_at(time_ns * 1e-9)
         self.publisher.publish(conversions.forces_msg(
             forces, self.command_msg, answers_ns=time_ns if answers else None))
         self.published += 1

@@ -259,6 +259,7 @@ class SimNode(Node):
         self.joint_fields = self.joint_bytes.fields()  # position, velocity, effort
         self.link_names = link_names(params.n_links)
         self.applied_bytes = conversions.joint_state_serializer(self.link_names, ('effort',))
+        self.applied_effort = self.applied_bytes.field('effort')
         self.marker_bytes = conversions.body_markers_serializer(params.n_links + 1,
                                                                 self.frame_id)
         self.pose_bytes = conversions.head_pose_serializer(self.frame_id)
@@ -681,7 +682,8 @@ class SimNode(Node):
 
     def _applied_forces_record(self):
         """The force held from now on, stamped: the record that makes a bag's power exact."""
-        return self.applied_bytes.fill(self._stamp_ns(), effort=self.sim.forces)
+        self.applied_effort[:] = self.sim.forces
+        return self.applied_bytes.stamped(self._stamp_ns())
 
     def _publish_applied_forces(self, record=None):
         """Publish ``record`` (``None``: :meth:`_applied_forces_record` of now)."""
