@@ -843,7 +843,7 @@ def main():
         bench_closed_loop()
         return
     if args.long_bodies_only:
-        bench_long_bodies('single')
+        bench_long_bodies(None)
         return
     if args.first_start_only:
         bench_reproduce_process()

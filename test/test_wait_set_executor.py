@@ -135,9 +135,9 @@ def test_a_message_of_this_process_is_served_without_a_wait_and_the_rest_still_a
     waits = []
     entities_wait = wait_set_executor._Entities.wait
 
-    def counted_wait(entities, timeout_ns):
-        waits.append(timeout_ns)
-        return entities_wait(entities, timeout_ns)
+    def counted_wait(entities, timeout_ns, everything=True):
+        waits.append(everything)
+        return entities_wait(entities, timeout_ns, everything)
     heard = []
     plain = listener.create_subscription(String, 'relay', lambda msg: heard.append(msg.data),
                                          10)
@@ -158,7 +158,7 @@ def test_a_message_of_this_process_is_served_without_a_wait_and_the_rest_still_a
             heard.append(msg.data)
             publisher.publish(String(data=str(len(heard))))
         listener.destroy_subscription(plain)
-        listener.create_subscription(String, 'relay', relay, 10)
+        relaying = listener.create_subscription(String, 'relay', relay, 10)
         spin_until(executor, lambda: publisher.get_subscription_count() == 1)
         ticks = []
         talker.create_timer(0.01, lambda: ticks.append(True))
@@ -172,3 +172,17 @@ def test_a_message_of_this_process_is_served_without_a_wait_and_the_rest_still_a
         assert len(heard) > 3 * wait_set_executor.TAKE_TURNS  # the relay ran all along
         turns = len(heard)
         assert len(waits) >= turns // (wait_set_executor.TAKE_TURNS + 1)
+        # The service was answered by a wait on every entity; the waits between, on the
+        # timers, subscriptions and guard conditions alone.
+        assert True in waits and False in waits
+
+        # No message comes: every turn waits on every entity, a request the moment it comes.
+        listener.destroy_subscription(relaying)
+        spin_until(executor, lambda: publisher.get_subscription_count() == 0)
+        ticked = len(ticks)
+        spin_until(executor, lambda: len(ticks) > ticked)
+        waits.clear()
+        for _ in range(3):
+            future = client.call_async(Trigger.Request())
+            spin_until(executor, future.done)
+        assert waits and all(waits)

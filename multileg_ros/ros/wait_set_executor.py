@@ -10,7 +10,10 @@ in rclpy's order: tasks in progress, then per node its timers, subscriptions, gu
 conditions, clients and services, and the waitables (QoS events, action servers).  A message
 published in this process is in its reader at once: so before it waits, a turn takes what
 the plain subscriptions' readers already hold, and only if they hold nothing, or after
-``TAKE_TURNS`` such turns in a row, does it wait on the wait set.  Each
+``TAKE_TURNS`` such turns in a row, does it wait on the wait set.  While messages drive the
+turns (a lock-step run: one on nearly every turn, a request now and then), a turn waits on
+the timers, subscriptions and guard conditions alone, and on the services, clients and
+waitables too at least every ``FULL_WAIT_WALL`` seconds; any other turn waits on them all.  Each
 callback that is a plain function is taken and called by the turn itself; any other (a
 coroutine function, a timer that wants its ``TimerInfo``, a client's response, a waitable) is
 taken and run by rclpy's own ``_take_*`` (and, on Humble, ``_execute_*``) methods of this
@@ -26,6 +29,7 @@ each distribution.
 """
 
 import inspect
+import time
 
 from rclpy import exceptions
 from rclpy.executors import Executor, ExternalShutdownException, ShutdownException
@@ -67,7 +71,8 @@ class _Entities:
     ``dispatch`` lists them in rclpy's order (node by node: timers, subscriptions, guard
     conditions, clients, services), each with its kind, its handle's pointer (what the wait
     set reports ready) and whether its callback is a plain function that a turn calls itself
-    (the others go through rclpy's ``_take_*`` methods).
+    (the others go through rclpy's ``_take_*`` methods); ``message_dispatch`` the timers,
+    subscriptions and guard conditions among them.
     """
 
     def __init__(self, executor, nodes):
@@ -99,6 +104,10 @@ class _Entities:
                            if gc is not None]
         self.handles = handles
         self.kinds = [kind for kind in range(len(KINDS)) if handles[kind]]
+        self.message_kinds = [kind for kind in self.kinds if kind in (TIMER, SUBSCRIPTION,
+                                                                      GUARD)]
+        self.message_dispatch = [entry for entry in self.dispatch
+                                 if entry[0] in self.message_kinds]
         self.plain_subscriptions = [entity for kind, _, entity, plain in self.dispatch
                                     if kind == SUBSCRIPTION and plain]
         counts = [len(handles[SUBSCRIPTION]), len(handles[GUARD]), len(handles[TIMER]),
@@ -110,23 +119,29 @@ class _Entities:
                       counts[3] + number.num_clients, counts[4] + number.num_services,
                       counts[5] + number.num_events]
         self.wait_set = _rclpy.WaitSet(*counts, executor._context.handle)
+        # Services, clients or waitables, which a wait for messages leaves out.
+        self.waits_for_more_than_messages = (bool(self.waitables)
+                                             or len(self.message_kinds) < len(self.kinds))
         wait_set = self.wait_set
         self.add = (wait_set.add_timer, wait_set.add_subscription,
                     wait_set.add_guard_condition, wait_set.add_client, wait_set.add_service)
 
-    def wait(self, timeout_ns):
-        """Wait for any entity; per kind of :data:`KINDS`, the pointers of those ready."""
+    def wait(self, timeout_ns, everything=True):
+        """Wait for any entity (``everything`` false: any timer, subscription or guard
+        condition); per kind of :data:`KINDS`, the pointers of those ready."""
         wait_set = self.wait_set
         wait_set.clear_entities()
-        for kind in self.kinds:
+        kinds = self.kinds if everything else self.message_kinds
+        for kind in kinds:
             add = self.add[kind]
             for handle in self.handles[kind]:
                 add(handle)
-        for waitable in self.waitables:
-            waitable.add_to_wait_set(wait_set)
+        if everything:
+            for waitable in self.waitables:
+                waitable.add_to_wait_set(wait_set)
         wait_set.wait(timeout_ns)
         ready = [_NOTHING] * len(KINDS)
-        for kind in self.kinds:
+        for kind in kinds:
             pointers = wait_set.get_ready_entities(KINDS[kind])
             if pointers:
                 ready[kind] = set(pointers)
@@ -141,6 +156,9 @@ TASK_POLL_WALL = 0.01
 # process delivers into them at once) before a turn waits on the wait set, which serves the
 # timers, services and waitables.
 TAKE_TURNS = 32
+# While messages drive the turns, the services, clients and waitables are waited on at least
+# this often [s]; the turns between wait on the timers, subscriptions and guard conditions.
+FULL_WAIT_WALL = 0.01
 
 
 class WaitSetExecutor(Executor):
@@ -154,6 +172,10 @@ class WaitSetExecutor(Executor):
         super().__init__(context=context)
         self._entities = None
         self._take_turns = 0
+        # Whether the last turn served a message, and when the next turn must wait on every
+        # entity (time.monotonic).
+        self._message_turn = False
+        self._full_wait_due = 0.0
 
     def wake(self):
         """A node made or destroyed an entity, or one came or went: gather them again."""
@@ -187,20 +209,32 @@ class WaitSetExecutor(Executor):
         if (self._take_turns < TAKE_TURNS and self._context.ok()
                 and self._take_ready(entities)):
             self._take_turns += 1
+            self._message_turn = True
             return
         self._take_turns = 0
         timeout_ns = _FOREVER if timeout_sec is None or timeout_sec < 0 else int(
             timeout_sec * 1e9)
-        ready = entities.wait(timeout_ns)
+        now = time.monotonic()
+        everything = (not self._message_turn or now >= self._full_wait_due
+                      or not entities.waits_for_more_than_messages)
+        if everything:
+            self._full_wait_due = now + FULL_WAIT_WALL
+        else:
+            until_due_ns = int((self._full_wait_due - now) * 1e9)
+            timeout_ns = until_due_ns if timeout_ns < 0 else min(timeout_ns, until_due_ns)
+        ready = entities.wait(timeout_ns, everything)
         if self._is_shutdown:
             raise ShutdownException()
         if not self._context.ok():
             raise ExternalShutdownException()
-        wait_set = entities.wait_set
-        for waitable in entities.waitables:
-            if waitable.is_ready(wait_set):
-                self._take_and_run(WAITABLE, waitable)
-        for kind, pointer, entity, plain in entities.dispatch:
+        self._message_turn = bool(ready[SUBSCRIPTION])
+        if everything:
+            wait_set = entities.wait_set
+            for waitable in entities.waitables:
+                if waitable.is_ready(wait_set):
+                    self._take_and_run(WAITABLE, waitable)
+        for kind, pointer, entity, plain in (entities.dispatch if everything
+                                             else entities.message_dispatch):
             if pointer not in ready[kind]:
                 continue
             if kind == TIMER and not entity.handle.is_timer_ready():
