@@ -168,7 +168,9 @@ def test_a_message_of_this_process_is_served_without_a_wait_and_the_rest_still_a
         heard.clear()
         publisher.publish(String(data='0'))
         future = client.call_async(Trigger.Request())
-        spin_until(executor, lambda: future.done() and len(ticks) >= 3)
+        # Until a wait on the messages alone has come too (the turns a full wait leaves them
+        # are counted in wall time, which a busy machine stretches).
+        spin_until(executor, lambda: future.done() and len(ticks) >= 3 and False in waits)
         assert len(heard) > 3 * wait_set_executor.TAKE_TURNS  # the relay ran all along
         turns = len(heard)
         assert len(waits) >= turns // (wait_set_executor.TAKE_TURNS + 1)
