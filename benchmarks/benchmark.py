@@ -359,10 +359,11 @@ def medians(measure, runs=3):
     return values[middle], values, results[middle]
 
 
-def lock_step_floor(mode, bare=False, steps=3000):
-    """benchmarks/lock_step_floor.py in ``mode`` (``two`` processes or ``one``): its JSON."""
+def lock_step_floor(mode, bare=False, steps=3000, layers=()):
+    """benchmarks/lock_step_floor.py in ``mode`` (``two`` processes or ``one``), with the
+    ``layers`` of a node's work it adds (``physics``, ``executor``): its JSON."""
     command = [sys.executable, str(Path(__file__).parent / 'lock_step_floor.py'), mode,
-               str(steps)] + (['--bare'] if bare else [])
+               str(steps)] + (['--bare'] if bare else []) + [f'--{layer}' for layer in layers]
     run = subprocess.run(command, env=ros_environment(96), capture_output=True, text=True,
                          timeout=300)
     if run.returncode != 0:
@@ -382,6 +383,20 @@ def bench_lock_step_floor():
         trip, values, _ = medians(lambda: (lock_step_floor(mode, bare=True)['round_trip_us'],))
         row(f'  bare round trip, {label}', '', None, trip, 'us', note=(
             f'the tick and the command alone ({min(values):.3g} ... {max(values):.3g})'))
+    # What the layers of the nodes' work under the traffic cost, one process: each run right
+    # after a run of the floor, its fraction of it.
+    for layers, label in ((('physics',), 'floor + physics, one process'),
+                          (('physics', 'executor'), '  + the executor')):
+        def paired():
+            floor = floor_factor('one')
+            factor = lock_step_floor('one', layers=layers)['real_time_factor_by_arrival']
+            return factor / floor, factor
+        fraction, fractions, (_, factor) = medians(paired)
+        row(label, '', None, factor, 'x', note=(
+            f'{fraction:.3g} of the floor run just before it, median of 3 '
+            f'({min(fractions):.3g} ... {max(fractions):.3g}); '
+            + ('the compiled step, readouts and wave, none of the nodes\' Python'
+               if len(layers) == 1 else "both readers served by the nodes' executor's turns")))
 
 
 def run_with_listener(domain_id, command, env, timeout=900):
@@ -458,31 +473,38 @@ def floor_factor(mode):
     return lock_step_floor(mode)['real_time_factor_by_arrival']
 
 
+# Lock-step runs per case, each after a run of its floor: the machine's speed moves by a
+# quarter from one second to the next, and a run lasts about one.
+LOCK_STEP_RUNS = 5
+
+
 def bench_lock_step(duration, executor, tree=None):
     """sim_node + gait_node in lock-step, one command per 0.01 step, as fast as they go, in
-    two processes and in one (walk), medians of 3; each run right after a run of its floor in
-    each mode, and the fraction of the floor the median of the runs' own fractions (the
-    machine's speed drifts over minutes)."""
+    two processes and in one (walk), medians of ``LOCK_STEP_RUNS``; each run right after a
+    run of its floor in each mode, and the fraction of the floor the median of the runs' own
+    fractions (the machine's speed drifts over minutes)."""
     runs = []
-    for _ in range(3):
+    for _ in range(LOCK_STEP_RUNS):
         floors = {mode: floor_factor(mode) for mode in ('two', 'one')}
         runs.append((lock_step_factors(duration, executor, tree), floors))
     name = executor_name(executor, tree)
+    middle = LOCK_STEP_RUNS // 2
     for index, (label, mode) in enumerate((('2 processes', 'two'), ('one process (walk)',
                                                                     'one'))):
         values = sorted(factors[index] for factors, _ in runs)
         fractions = sorted(factors[index] / floors[mode] for factors, floors in runs)
         paired_floors = sorted(floors[mode] for _, floors in runs)
         counts = runs[0][0][2 + index]
-        factor = values[1]
+        factor = values[middle]
         row(f'lock-step, {label}', name, None, factor, 'x', note=(
-            f'real-time factor by arrival, N = 10, 0.01 per command, median of 3 '
-            f'({values[0]:.3g} ... {values[2]:.3g}); {arrived(counts, duration)}'))
-        row('  the same, a fraction of its floor', f'floor {paired_floors[1]:.3g}',
-            paired_floors[1], factor, 'x', fractions[1], 0.8, note=(
-                f'each run against the floor run just before it, median of the 3 fractions '
-                f'({fractions[0]:.3g} ... {fractions[2]:.3g}); floors '
-                f'{paired_floors[0]:.3g} ... {paired_floors[2]:.3g}'))
+            f'real-time factor by arrival, N = 10, 0.01 per command, median of '
+            f'{LOCK_STEP_RUNS} ({values[0]:.3g} ... {values[-1]:.3g}); '
+            f'{arrived(counts, duration)}'))
+        row('  the same, a fraction of its floor', f'floor {paired_floors[middle]:.3g}',
+            paired_floors[middle], factor, 'x', fractions[middle], 0.8, note=(
+                f'each run against the floor run just before it, median of the '
+                f'{LOCK_STEP_RUNS} fractions ({fractions[0]:.3g} ... {fractions[-1]:.3g}); '
+                f'floors {paired_floors[0]:.3g} ... {paired_floors[-1]:.3g}'))
 
 
 def bench_fast_mode(duration, n_links, target, executor, tree=None):

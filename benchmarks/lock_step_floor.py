@@ -15,6 +15,13 @@ takes straight from it.  A listener of every topic in another process
 (benchmarks/listener.py) is matched first, as the benchmark's lock-step rows have one.
 With ``--bare`` only the tick and the command go: the round trip of one message each way.
 
+Two layers of a node's work can be added on top, to see what each costs beside the traffic:
+``--physics`` steps the body by the command and fills the states from it, as sim_node does,
+and computes the direct wave's forces for each tick, as gait_node does (the compiled step,
+readouts and wave, none of the nodes' Python around them); ``--executor`` (with ``one``)
+serves both readers through :class:`multileg_ros.ros.wait_set_executor.WaitSetExecutor`
+turns, with plain callbacks, instead of taking from them directly.
+
 Prints one JSON line: steps, wall seconds, the real-time factor at 0.01 s per step, and the
 round trip in microseconds.
 """
@@ -36,10 +43,15 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from visualization_msgs.msg import MarkerArray
 
+from multileg_ros.core.gaits import make_gait
+from multileg_ros.core.model import ChainParameters
+from multileg_ros.core.stepped_body import ChainSimulator
 from multileg_ros.ros import conversions
+from multileg_ros.ros.node_parameters import default_values
 from multileg_ros.ros.gait_node import COMMAND_QOS as GAIT_COMMAND_QOS, LOCK_STEP_CLOCK_QOS
 from multileg_ros.ros.sim_node import CLOCK_QOS, COMMAND_QOS, STATE_QOS
 from multileg_ros.ros.urdf import joint_names, link_names
+from multileg_ros.ros.wait_set_executor import WaitSetExecutor
 
 STEP_NS = 10_000_000
 N_LINKS = 10
@@ -49,11 +61,11 @@ FIRST_TICK_TRIES = 30
 
 
 class Reader:
-    """A subscription taken from directly, on a wait set built once."""
+    """A subscription taken from directly, on a wait set built once (its ``callback`` is for
+    an executor's turns)."""
 
-    def __init__(self, node, msg_type, topic, qos):
-        self.subscription = node.create_subscription(msg_type, topic, lambda _: None, qos,
-                                                     raw=True)
+    def __init__(self, node, msg_type, topic, qos, callback=lambda _: None):
+        self.subscription = node.create_subscription(msg_type, topic, callback, qos, raw=True)
         self.wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, node.context.handle)
 
     def take(self, timeout_s=10.0):
@@ -73,19 +85,31 @@ class Reader:
 class SimulatorEnd:
     """What sim_node sends and receives per lock-step step."""
 
-    def __init__(self, node, bare):
+    def __init__(self, node, bare, physics=False, on_command=lambda _: None):
         self.bare = bare
         self.clock = node.create_publisher(Clock, '/clock', CLOCK_QOS)
         self.clock_bytes = conversions.clock_serializer()
-        self.commands = Reader(node, Float64MultiArray, 'link_forces', COMMAND_QOS)
+        self.commands = Reader(node, Float64MultiArray, 'link_forces', COMMAND_QOS,
+                               on_command)
         self.states = []
+        # sim_node's body with its default parameters, stepped by each command (--physics).
+        self.body = None
+        if physics:
+            values = default_values('sim_node')
+            self.body = ChainSimulator(
+                ChainParameters(**{name: values[name] for name in ChainParameters.names()}),
+                STEP_NS * 1e-9, values['initial_angle'], values['perturbation'], values['seed'])
         if not bare:
+            self.joint_bytes = conversions.joint_state_serializer(joint_names(N_LINKS))
+            self.joint_fields = self.joint_bytes.fields()
+            self.pose_bytes = conversions.head_pose_serializer()
+            self.twist_bytes = conversions.head_twist_serializer()
             self.states = [(node.create_publisher(JointState, 'joint_states', STATE_QOS),
-                            conversions.joint_state_serializer(joint_names(N_LINKS))),
+                            self.joint_bytes),
                            (node.create_publisher(PoseStamped, 'head_pose', STATE_QOS),
-                            conversions.head_pose_serializer()),
+                            self.pose_bytes),
                            (node.create_publisher(TwistStamped, 'head_twist', STATE_QOS),
-                            conversions.head_twist_serializer())]
+                            self.twist_bytes)]
             self.applied = node.create_publisher(JointState, 'applied_forces', STATE_QOS)
             self.applied_bytes = conversions.joint_state_serializer(link_names(N_LINKS),
                                                                     ('effort',))
@@ -102,11 +126,22 @@ class SimulatorEnd:
             return
         if time_ns:
             self.applied.publish(self.applied_bytes.stamped(time_ns - STEP_NS))
-        for publisher, template in self.states:
-            publisher.publish(template.stamped(time_ns))
+        body = self.body
+        if body is None:
+            for publisher, template in self.states:
+                publisher.publish(template.stamped(time_ns))
+        else:
+            (joints, _), (pose, _), (twist, _) = self.states
+            body.joint_readout(out=self.joint_fields)
+            joints.publish(self.joint_bytes.stamped(time_ns))
+            pose.publish(conversions.head_pose_bytes(self.pose_bytes, time_ns,
+                                                     *body.head_pose()))
+            twist.publish(conversions.head_twist_bytes(self.twist_bytes, time_ns,
+                                                       *body.head_velocity()))
         if (time_ns // STEP_NS) % MARKER_EVERY == 0:
-            self.markers.publish(conversions.body_markers_bytes(self.marker_bytes, time_ns,
-                                                                self.endpoints))
+            self.markers.publish(conversions.body_markers_bytes(
+                self.marker_bytes, time_ns,
+                self.endpoints if body is None else body.link_endpoints()))
 
     def publish_tick(self, time_ns):
         """The /clock tick of ``time_ns`` (alone: as sim_node asks again for an answer it did
@@ -115,27 +150,71 @@ class SimulatorEnd:
 
     def take_command(self, time_ns, timeout_s=10.0):
         """Take commands, read as sim_node reads them, until the one that answers the tick of
-        ``time_ns`` (a tick asked for again may be answered twice)."""
-        while conversions.command_from_serialized(self.commands.take(timeout_s),
-                                                  N_LINKS)[1] != time_ns:
+        ``time_ns`` (a tick asked for again may be answered twice), and step by it."""
+        while not self.apply_command(self.commands.take(timeout_s), time_ns):
             pass
+
+    def apply_command(self, raw, time_ns):
+        """Whether ``raw`` answers the tick of ``time_ns``; if so, the body steps by it."""
+        forces, answers_ns = conversions.command_from_serialized(raw, N_LINKS)
+        if answers_ns != time_ns:
+            return False
+        if self.body is not None:
+            self.body.hold_forces(forces)
+            self.body.advance(1)
+        return True
 
 
 class GaitEnd:
     """What gait_node receives and sends per tick."""
 
-    def __init__(self, node):
-        self.ticks = Reader(node, Clock, '/clock', LOCK_STEP_CLOCK_QOS)
+    def __init__(self, node, physics=False):
+        self.ticks = Reader(node, Clock, '/clock', LOCK_STEP_CLOCK_QOS, self.answer_tick)
         self.commands = node.create_publisher(Float64MultiArray, 'link_forces',
                                               GAIT_COMMAND_QOS)
         self.message = Float64MultiArray()
-        self.forces = np.full(N_LINKS, 1.1)
+        forces = np.full(N_LINKS, 1.1)
+        self.forces_at = lambda _: forces
+        if physics:
+            values = {**default_values('gait_node'), 'gait': 'direct'}
+            self.forces_at = make_gait(*(values[name] for name in (
+                'gait', 'amplitude', 'offset', 'period', 'phase_lag'))).sampler(N_LINKS)
 
     def answer(self):
         """Take the tick and answer it, read and written as gait_node does."""
-        tick = conversions.clock_time_ns_from_serialized(self.ticks.take())
-        self.commands.publish(conversions.forces_msg(self.forces, self.message,
+        self.answer_tick(self.ticks.take())
+
+    def answer_tick(self, raw):
+        tick = conversions.clock_time_ns_from_serialized(raw)
+        self.commands.publish(conversions.forces_msg(self.forces_at(tick * 1e-9), self.message,
                                                      answers_ns=tick))
+
+
+class ExecutorTurns:
+    """``--executor``: the steps after the first driven by the commands' callbacks, which the
+    nodes' executor calls in its turns."""
+
+    def __init__(self, node, steps):
+        self.steps = steps
+        self.step = None  # the step whose command is awaited; None before the timed run
+        self.sim = None
+        self.executor = WaitSetExecutor(context=node.context)
+        self.executor.add_node(node)
+
+    def on_command(self, raw):
+        if self.step is None or not self.sim.apply_command(raw, self.step * STEP_NS):
+            return
+        if self.step < self.steps:
+            self.step += 1
+            self.sim.publish_step(self.step * STEP_NS)
+        else:
+            self.step = None
+
+    def run(self):
+        self.step = 1
+        self.sim.publish_step(STEP_NS)
+        while self.step is not None:
+            self.executor.spin_once(10.0)
 
 
 def wait_until(condition, timeout_s=60.0):
@@ -170,12 +249,16 @@ def main():
     parser.add_argument('mode', choices=('two', 'one', 'gait'))
     parser.add_argument('steps', type=int, nargs='?', default=2000)
     parser.add_argument('--bare', action='store_true')
+    parser.add_argument('--physics', action='store_true')
+    parser.add_argument('--executor', action='store_true')
     args = parser.parse_args()
+    if args.executor and args.mode != 'one':
+        parser.error('--executor is for mode one')
     context = Context()
     rclpy.init(context=context)
     node = rclpy.create_node(f'floor_{args.mode}', context=context)
     if args.mode == 'gait':
-        gait = GaitEnd(node)
+        gait = GaitEnd(node, args.physics)
         print('ready', flush=True)
         try:
             while True:
@@ -184,14 +267,17 @@ def main():
             pass
         return
     listener = None if args.bare else start_listener()
-    sim = SimulatorEnd(node, args.bare)
+    turns = ExecutorTurns(node, args.steps) if args.executor else None
+    sim = SimulatorEnd(node, args.bare, args.physics,
+                       turns.on_command if turns else lambda _: None)
     if args.mode == 'two':
-        helper = subprocess.Popen([sys.executable, __file__, 'gait'], text=True,
+        helper = subprocess.Popen([sys.executable, __file__, 'gait']
+                                  + (['--physics'] if args.physics else []), text=True,
                                   stdout=subprocess.PIPE)
         assert helper.stdout.readline().strip() == 'ready'
         answer = None
     else:
-        gait = GaitEnd(node)
+        gait = GaitEnd(node, args.physics)
         answer = gait.answer
     wait_until(lambda: sim.clock.get_subscription_count() >= (1 if args.bare else 2)
                and sim.commands.subscription.get_publisher_count() >= 1
@@ -210,11 +296,15 @@ def main():
     else:
         raise TimeoutError(f'the first tick was not answered in {FIRST_TICK_TRIES} tries')
     started = time.perf_counter()
-    for k in range(1, args.steps + 1):
-        sim.publish_step(k * STEP_NS)
-        if answer is not None:
-            answer()
-        sim.take_command(k * STEP_NS)
+    if turns is not None:
+        turns.sim = sim
+        turns.run()
+    else:
+        for k in range(1, args.steps + 1):
+            sim.publish_step(k * STEP_NS)
+            if answer is not None:
+                answer()
+            sim.take_command(k * STEP_NS)
     seconds = time.perf_counter() - started
     if args.mode == 'two':
         helper.kill()

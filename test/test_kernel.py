@@ -225,7 +225,8 @@ def test_a_simulator_has_its_kernel_when_made_and_every_command_reuses_it():
         'from multileg_ros.core import integrators, kernel',
         'from multileg_ros.core.model import ChainParameters',
         'from multileg_ros.core.stepped_body import ChainSimulator, validate_forces',
-        'compiled = (integrators.rk4_advance, kernel.joint_readout_into)',
+        'compiled = (integrators.rk4_advance, kernel.joint_readout_into,',
+        '            kernel.state_readout_into)',
         'def count(): return [len(function.signatures) for function in compiled]',
         'before = count()',
         'sim = ChainSimulator(ChainParameters(n_links=6), 0.01)',
@@ -238,11 +239,16 @@ def test_a_simulator_has_its_kernel_when_made_and_every_command_reuses_it():
         'sim.joint_readout(out=[np.frombuffer(message, np.float64, 5, 4 + 40 * k)',
         '                       for k in range(3)])',
         'assert any(message) and sim.joint_readout()[0].size == 5',
+        'head = bytearray(4 + 8 * 13)  # the doubles of a pose and a twist, 4 bytes off',
+        'views = [np.frombuffer(head, np.float64, size, 4 + 8 * start)',
+        '         for size, start in ((3, 0), (4, 3), (3, 7), (3, 10))]',
+        'sim.state_readout(sim.joint_readout(), views[:2], views[2:])',
+        'assert any(head)',
         'print(*before, *made, *count())'))
     run = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
                          timeout=300)
     assert run.returncode == 0, run.stderr
-    assert run.stdout.split() == ['0', '0', '1', '1', '1', '1']
+    assert run.stdout.split() == ['0', '0', '0', '1', '1', '1', '1', '1', '1']
 
 
 def test_the_compiled_joint_readout_is_the_models_numpy_readout():
@@ -261,3 +267,26 @@ def test_the_compiled_joint_readout_is_the_models_numpy_readout():
         np.testing.assert_array_equal(returned, reference)
         np.testing.assert_array_equal(written, reference)
     assert np.abs(expected[0]).max() > 0.01 and np.abs(expected[2]).max() > 0.01
+
+
+def test_the_compiled_state_readout_is_the_joint_readout_and_the_heads_pose_and_twist():
+    """What sim_node writes into joint_states, head_pose and head_twist in one compiled call
+    is, bit for bit, the joint readout and the head's pose (its yaw as the planar
+    quaternion of the model) and velocity read one by one; it leaves the other entries."""
+    params = ChainParameters(n_links=17, **UNUSUAL_BODY)
+    sim = ChainSimulator(params, 0.01, 0.4, 0.3, 9)
+    sim.hold_forces(validate_forces(np.linspace(3.0, -2.0, 17), 17))
+    assert sim.advance(321)
+    joints = tuple(np.full(16, np.nan) for _ in range(3))
+    pose = (np.full(3, -7.0), np.full(4, -7.0))
+    twist = (np.full(3, -7.0), np.full(3, -7.0))
+    sim.state_readout(joints, pose, twist)
+    for written, reference in zip(joints, sim.joint_readout()):
+        np.testing.assert_array_equal(written, reference)
+    x, y, yaw = sim.head_pose()
+    vx, vy, yaw_rate = sim.head_velocity()
+    assert abs(yaw) > 0.01 and abs(yaw_rate) > 1e-4 and abs(vx) + abs(vy) > 1e-4
+    np.testing.assert_array_equal(pose[0], [x, y, -7.0])
+    np.testing.assert_array_equal(pose[1], [-7.0, -7.0, *model.planar_quaternion(yaw)])
+    np.testing.assert_array_equal(twist[0], [vx, vy, -7.0])
+    np.testing.assert_array_equal(twist[1], [-7.0, -7.0, yaw_rate])

@@ -306,8 +306,8 @@ def test_a_controller_sees_offline_what_the_node_reads_from_the_messages():
 
 @pytest.mark.quick
 def test_a_serialized_message_written_in_place_holds_each_publish_its_own_values():
-    """sim_node writes its joint readout into the message's fields and refills the pose and
-    twist for each publish: every publish is the message of that instant's values, with
+    """sim_node writes its joint readout and the head's pose and twist into the messages'
+    fields for each publish: every publish is the message of that instant's values, with
     nothing left of an earlier one (nor of the template's marker values)."""
     from rclpy.serialization import deserialize_message
     from geometry_msgs.msg import PoseStamped, TwistStamped
@@ -326,10 +326,9 @@ def test_a_serialized_message_written_in_place_holds_each_publish_its_own_values
     for _ in range(3):
         assert sim.advance(40)
         stamp, pose, velocity = sim.time_ns, sim.head_pose(), sim.head_velocity()
-        sim.joint_readout(out=fields)
+        sim.state_readout(fields, pose_bytes.fields(), twist_bytes.fields())
         joints = joint_bytes.stamped(stamp)
-        pose_data = conversions.head_pose_bytes(pose_bytes, stamp, *pose)
-        twist_data = conversions.head_twist_bytes(twist_bytes, stamp, *velocity)
+        pose_data, twist_data = pose_bytes.stamped(stamp), twist_bytes.stamped(stamp)
         assert deserialize_message(joints, JointState) == conversions.joint_state_msg(
             stamp, names, *sim.joint_readout())
         assert deserialize_message(pose_data, PoseStamped) == conversions.head_pose_msg(
@@ -473,25 +472,31 @@ def test_sim_node_refuses_a_head_path_of_one_pose(poses, refused):
 @pytest.mark.quick
 def test_the_head_path_holds_the_last_poses_oldest_first():
     """head_path's bytes, read back by rclpy: the last ``n_poses`` head poses oldest first,
-    the oldest repeated until there are that many, and a reset starts it again."""
+    the oldest repeated until there are that many, and a reset starts it again; nothing
+    before the first pose."""
     from nav_msgs.msg import Path
     from rclpy.serialization import deserialize_message
     path = conversions.HeadPathSerializer(4, 'odom')
+    assert path.serialized() is None
 
     def read(data):
         message = deserialize_message(bytes(data), Path)
         return ([conversions.time_ns_of(p.header.stamp) for p in message.poses],
                 [(p.pose.position.x, p.pose.position.y,
                   conversions.yaw_of(p.pose.orientation)) for p in message.poses], message)
-    stamps, poses, message = read(path.add(10, 1.0, 2.0, 0.5))
+    path.add(10, 1.0, 2.0, 0.5)
+    stamps, poses, message = read(path.serialized())
     assert stamps == [10] * 4 and poses == [pytest.approx((1.0, 2.0, 0.5))] * 4
     assert message.header.frame_id == 'odom' and conversions.time_ns_of(message.header.stamp) == 10
     for k in range(1, 6):
-        stamps, poses, message = read(path.add(10 + k, 1.0 + k, 2.0, 0.5 - 0.1 * k))
+        path.add(10 + k, 1.0 + k, 2.0, 0.5 - 0.1 * k)
+        stamps, poses, message = read(path.serialized())
+        assert stamps == [max(10, 10 + k - 3 + i) for i in range(4)]
     assert stamps == [12, 13, 14, 15]
     assert [x for x, _, _ in poses] == [3.0, 4.0, 5.0, 6.0]
     assert poses[-1][2] == pytest.approx(0.0, abs=1e-12)
     assert conversions.time_ns_of(message.header.stamp) == 15
     path.clear()
-    stamps, poses, _ = read(path.add(99, -1.0, 0.0, 0.0))
+    path.add(99, -1.0, 0.0, 0.0)
+    stamps, poses, _ = read(path.serialized())
     assert stamps == [99] * 4 and [x for x, _, _ in poses] == [-1.0] * 4

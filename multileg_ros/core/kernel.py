@@ -36,7 +36,8 @@ import numpy as np
 __all__ = ['PHYSICAL_FIELDS', 'WORK_COLUMNS', 'LEG_COLUMNS', 'STANCE_EDGE', 'physical_array',
            'new_workspace', 'new_legs', 'state_derivative', 'in_stance', 'stance_at',
            'touchdown_into',
-           'joint_readout_into', 'wave_forces_into', 'held_time', 'wave_samples_into',
+           'joint_readout_into', 'state_readout_into', 'wave_forces_into', 'held_time',
+           'wave_samples_into',
            'accelerations', 'copy_into', 'first_non_finite']
 
 #: Order of the physical parameters in the array the kernel takes.
@@ -370,6 +371,38 @@ def joint_readout_into(state, physical, angles, rates, torques):
         angles[j] = angle
         rates[j] = rate
         torques[j] = -(stiffness * angle + damping * rate)
+
+
+@jit
+def state_readout_into(state, physical, angles, rates, torques, position, orientation, linear,
+                       angular):
+    """What sim_node publishes of a state, written in place: the joints as
+    :func:`joint_readout_into` writes them, and the head as head_pose and head_twist carry it.
+
+    Parameters
+    ----------
+    state, physical, angles, rates, torques
+        As :func:`joint_readout_into` takes them.
+    position : ndarray, shape (3,)
+        ``[:2]``: the head point ``(x, y)`` [m].
+    orientation : ndarray, shape (4,)
+        ``[2:]``: the planar quaternion ``(z, w)`` of the head link's yaw
+        (:func:`multileg_ros.core.model.planar_quaternion`).
+    linear, angular : ndarray, shape (3,)
+        ``linear[:2]``: the head point's velocity [m/s]; ``angular[2]``: the head link's yaw
+        rate [rad/s].
+
+    The other entries are left as they are.
+    """
+    joint_readout_into(state, physical, angles, rates, torques)
+    n_coordinates = state.shape[0] // 2
+    position[0] = state[0]
+    position[1] = state[1]
+    orientation[2] = math.sin(0.5 * state[2])
+    orientation[3] = math.cos(0.5 * state[2])
+    linear[0] = state[n_coordinates]
+    linear[1] = state[n_coordinates + 1]
+    angular[2] = state[n_coordinates + 2]
 
 
 @jit

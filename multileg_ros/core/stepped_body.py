@@ -14,7 +14,7 @@ import numpy as np
 from multileg_ros.core import integrators, model
 from multileg_ros.core.model import coordinate_name, validate_forces
 from multileg_ros.core.kernel import (first_non_finite, joint_readout_into, new_legs,
-                                      new_workspace, touchdown_into)
+                                      new_workspace, state_readout_into, touchdown_into)
 from multileg_ros.core.defaults import DEFAULTS
 from multileg_ros.core.gaits import wave_array
 from multileg_ros.core.states import initial_state, require_positive, split_state
@@ -66,7 +66,8 @@ class ChainSimulator:
         # Zero steps and a readout: numba loads the kernel now (compiles it, on a first
         # start), not in the middle of the first steps a node times or publishes.
         self.advance(0)
-        self.joint_readout()
+        self.state_readout(self.joint_readout(), (np.zeros(3), np.zeros(4)),
+                           (np.zeros(3), np.zeros(3)))
 
     def reset(self, initial_angle=None, perturbation=None, seed=None, time=True, state=True):
         """Back to the initial state at time 0 (arguments left ``None`` keep their values);
@@ -172,6 +173,17 @@ class ChainSimulator:
             out = tuple(np.empty(self.params.n_links - 1) for _ in range(3))
         joint_readout_into(self.state, self.params.physical, *out)
         return out
+
+    def state_readout(self, joints, head_pose, head_twist):
+        """:meth:`joint_readout` into ``joints`` (three arrays), and the head's pose and
+        velocity into the arrays of a pose and a twist message, in one compiled call.
+
+        ``head_pose``: ``(position (3,), orientation (4,))``, given the head point ``x, y``
+        [m] and the planar quaternion ``z, w`` of the head link's yaw; ``head_twist``:
+        ``(linear (3,), angular (3,))``, given the head point's velocity [m/s] and the yaw
+        rate [rad/s] about z.  The other entries stay as they are.
+        """
+        state_readout_into(self.state, self.params.physical, *joints, *head_pose, *head_twist)
 
     def head_pose(self):
         """Head point and head-link yaw: ``(x, y, yaw)``."""

@@ -454,6 +454,9 @@ class HeadPathSerializer:
     lie at a fixed stride between their headers).
 
     Until the run has as many poses, the oldest repeats (the path starts as one point).
+    :meth:`add` records a pose in a ring of ``n_poses``; only :meth:`serialized` writes them
+    into the bytes (a path that no reader takes costs a pose per marker instant, not a
+    message).
     """
 
     def __init__(self, n_poses, frame_id=WORLD_FRAME):
@@ -490,6 +493,7 @@ class HeadPathSerializer:
         self._poses = np.ndarray((n_poses, 7), np.float64, self._buffer, pose, (stride, 8))
         self.stamps_ns = None
         self.poses = np.zeros((n_poses, 7))
+        self._newest = 0  # the ring's slot of the newest pose
 
     @staticmethod
     def _marker_pose(index):
@@ -500,21 +504,29 @@ class HeadPathSerializer:
         self.stamps_ns = None
 
     def add(self, time_ns, x, y, yaw):
-        """The bytes of the path with the head's pose at ``time_ns`` as its newest."""
+        """Make the head's pose at ``time_ns`` the path's newest."""
         pose = (x, y, 0.0, 0.0, 0.0, *planar_quaternion(yaw))
         if self.stamps_ns is None:
             self.stamps_ns = np.full(self.n_poses, time_ns, dtype=np.int64)
             self.poses[:] = pose
+            self._newest = 0
         else:
-            self.stamps_ns[:-1] = self.stamps_ns[1:]
-            self.poses[:-1] = self.poses[1:]
-            self.stamps_ns[-1] = time_ns
-            self.poses[-1] = pose
-        seconds, nanoseconds = np.divmod(self.stamps_ns, 1_000_000_000)
+            self._newest = (self._newest + 1) % self.n_poses
+            self.stamps_ns[self._newest] = time_ns
+            self.poses[self._newest] = pose
+
+    def serialized(self):
+        """The bytes of the path as :meth:`add` left it, stamped with its newest pose's time
+        (``None`` before the first pose)."""
+        if self.stamps_ns is None:
+            return None
+        oldest_first = np.roll(np.arange(self.n_poses), -(self._newest + 1))
+        seconds, nanoseconds = np.divmod(self.stamps_ns[oldest_first], 1_000_000_000)
         self._stamps[:, 0] = seconds.astype(np.uint32)
         self._stamps[:, 1] = nanoseconds.astype(np.uint32)
-        self._poses[:] = self.poses
-        self._stamp[0], self._stamp[1] = (value & 0xFFFFFFFF for value in split_time_ns(time_ns))
+        self._poses[:] = self.poses[oldest_first]
+        self._stamp[0], self._stamp[1] = (
+            value & 0xFFFFFFFF for value in split_time_ns(self.stamps_ns[self._newest]))
         return bytes(self._buffer)
 
 

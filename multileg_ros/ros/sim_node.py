@@ -253,8 +253,8 @@ class SimNode(Node):
         self.record = ParametersRecord(self, NODE_NAME, values, publishers[records.TOPIC])
         self.clock_pub = publishers.get('/clock')
         # One message per topic, serialized once; before each publish its stamps and numbers
-        # are rewritten in the bytes (no Python object per joint or marker point); the joint
-        # readout is written straight into its message.
+        # are rewritten in the bytes (no Python object per joint or marker point); the joints
+        # and the head's pose and twist are written straight into their messages.
         self.joint_bytes = conversions.joint_state_serializer(self.joint_names)
         self.joint_fields = self.joint_bytes.fields()  # position, velocity, effort
         self.link_names = link_names(params.n_links)
@@ -264,6 +264,8 @@ class SimNode(Node):
                                                                 self.frame_id)
         self.pose_bytes = conversions.head_pose_serializer(self.frame_id)
         self.twist_bytes = conversions.head_twist_serializer(self.frame_id)
+        self.head_pose_fields = self.pose_bytes.fields()  # position, orientation
+        self.head_twist_fields = self.twist_bytes.fields()  # linear, angular
         self.clock_bytes = conversions.clock_serializer()
         # Serialized commands: a callback costs the same whatever a sender puts in them.  In
         # lock-step a command drives the next steps at once; otherwise the executor never
@@ -651,23 +653,21 @@ class SimNode(Node):
     def _send_state(self, markers):
         sim = self.sim
         stamp = self._stamp_ns()
-        sim.joint_readout(out=self.joint_fields)
-        head_pose = sim.head_pose()
+        sim.state_readout(self.joint_fields, self.head_pose_fields, self.head_twist_fields)
         self.joint_pub.publish(self.joint_bytes.stamped(stamp))
-        self.pose_pub.publish(conversions.head_pose_bytes(self.pose_bytes, stamp, *head_pose))
-        self.twist_pub.publish(conversions.head_twist_bytes(self.twist_bytes, stamp,
-                                                            *sim.head_velocity()))
+        self.pose_pub.publish(self.pose_bytes.stamped(stamp))
+        self.twist_pub.publish(self.twist_bytes.stamped(stamp))
         # /tf and head_path are volatile: with no reader a message would go nowhere.
         if self.tf_bytes is not None and self.tf_pub.get_subscription_count():
             self.tf_pub.publish(conversions.head_transform_bytes(self.tf_bytes, stamp,
-                                                                 *head_pose))
+                                                                 *sim.head_pose()))
         if markers:
             self.marker_pub.publish(conversions.body_markers_bytes(
                 self.marker_bytes, stamp, sim.link_endpoints()))
             if self.path_bytes is not None:
-                path = self.path_bytes.add(stamp, *head_pose)
+                self.path_bytes.add(stamp, *sim.head_pose())
                 if self.path_pub.get_subscription_count():
-                    self.path_pub.publish(path)
+                    self.path_pub.publish(self.path_bytes.serialized())
         if not self.lock_step:
             self._publish_clock()
 

@@ -317,6 +317,10 @@ class WaitSetExecutor(Executor):
             Whether a task finished or a new one was made (the next turn has work at once),
             and whether tasks still wait (for a future that a callback is to complete).
         """
+        if not self._tasks:
+            # A task made meanwhile by another thread wakes the wait (create_task) and is run
+            # by the next turn.
+            return False, False
         with self._tasks_lock:
             tasks = [entry for entry in self._tasks if not entry[0].done()]
             self._tasks = tasks
