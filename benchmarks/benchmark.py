@@ -504,7 +504,8 @@ def bench_lock_step(duration, executor, tree=None):
             paired_floors[middle], factor, 'x', fractions[middle], 0.8, note=(
                 f'each run against the floor run just before it, median of the '
                 f'{LOCK_STEP_RUNS} fractions ({fractions[0]:.3g} ... {fractions[-1]:.3g}); '
-                f'floors {paired_floors[0]:.3g} ... {paired_floors[-1]:.3g}'))
+                f'floors {paired_floors[0]:.3g} ... {paired_floors[-1]:.3g}; the fastest '
+                f'run against the fastest floor {values[-1] / paired_floors[-1]:.3g}'))
 
 
 def bench_fast_mode(duration, n_links, target, executor, tree=None):

@@ -101,7 +101,6 @@ class SimulatorEnd:
                 STEP_NS * 1e-9, values['initial_angle'], values['perturbation'], values['seed'])
         if not bare:
             self.joint_bytes = conversions.joint_state_serializer(joint_names(N_LINKS))
-            self.joint_fields = self.joint_bytes.fields()
             self.pose_bytes = conversions.head_pose_serializer()
             self.twist_bytes = conversions.head_twist_serializer()
             self.states = [(node.create_publisher(JointState, 'joint_states', STATE_QOS),
@@ -127,17 +126,11 @@ class SimulatorEnd:
         if time_ns:
             self.applied.publish(self.applied_bytes.stamped(time_ns - STEP_NS))
         body = self.body
-        if body is None:
-            for publisher, template in self.states:
-                publisher.publish(template.stamped(time_ns))
-        else:
-            (joints, _), (pose, _), (twist, _) = self.states
-            body.joint_readout(out=self.joint_fields)
-            joints.publish(self.joint_bytes.stamped(time_ns))
-            pose.publish(conversions.head_pose_bytes(self.pose_bytes, time_ns,
-                                                     *body.head_pose()))
-            twist.publish(conversions.head_twist_bytes(self.twist_bytes, time_ns,
-                                                       *body.head_velocity()))
+        if body is not None:
+            body.state_readout(self.joint_bytes.fields(), self.pose_bytes.fields(),
+                               self.twist_bytes.fields())
+        for publisher, template in self.states:
+            publisher.publish(template.stamped(time_ns))
         if (time_ns // STEP_NS) % MARKER_EVERY == 0:
             self.markers.publish(conversions.body_markers_bytes(
                 self.marker_bytes, time_ns,
