@@ -604,15 +604,16 @@ def bench_long_bodies(executor, tree=None):
     real-time factor by arrival, as a fraction of the floor (RK4 alone, one publish of each
     message) measured in the same run."""
     from multileg_ros.core.stepped_body import ChainSimulator
-    from multileg_ros.ros.conversions import joint_state_serializer
+    from multileg_ros.ros import conversions
     from multileg_ros.ros.urdf import joint_names
     for n_links, duration, domain_id in ((400, 60.0, 94), (1000, 30.0, 95)):
         sim = ChainSimulator(ChainParameters(n_links=n_links), 0.01)
         sim.advance(10)
         rk4_ms = median_time(lambda: sim.advance(100), 5) * 1e3
-        fields = joint_state_serializer(joint_names(n_links)).fields()
-        readout_us = 1e6 * (median_time(lambda: (sim.joint_readout(out=fields), sim.head_pose(),
-                                                 sim.head_velocity()), 5, 1000)
+        fields = [conversions.joint_state_serializer(joint_names(n_links)).fields(),
+                  conversions.head_pose_serializer().fields(),
+                  conversions.head_twist_serializer().fields()]
+        readout_us = 1e6 * (median_time(lambda: sim.state_readout(*fields), 5, 1000)
                             + median_time(sim.link_endpoints, 5, 100) / 10)
         costs = publish_floor(n_links, domain_id)
         per_second_ms = rk4_ms + 1e-3 * (100 * sum(costs[t] for t in (
