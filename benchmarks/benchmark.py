@@ -385,8 +385,11 @@ def bench_lock_step_floor():
             f'the tick and the command alone ({min(values):.3g} ... {max(values):.3g})'))
     # What the layers of the nodes' work under the traffic cost, one process: each run right
     # after a run of the floor, its fraction of it.
-    for layers, label in ((('physics',), 'floor + physics, one process'),
-                          (('physics', 'executor'), '  + the executor')):
+    for layers, label, what in (
+            (('physics',), 'floor + physics, one process',
+             "the compiled step, readouts and wave, none of the nodes' Python"),
+            (('physics', 'executor'), '  + the executor',
+             "both readers served by the nodes' executor's turns")):
         def paired():
             floor = floor_factor('one')
             factor = lock_step_floor('one', layers=layers)['real_time_factor_by_arrival']
@@ -394,9 +397,7 @@ def bench_lock_step_floor():
         fraction, fractions, (_, factor) = medians(paired)
         row(label, '', None, factor, 'x', note=(
             f'{fraction:.3g} of the floor run just before it, median of 3 '
-            f'({min(fractions):.3g} ... {max(fractions):.3g}); '
-            + ('the compiled step, readouts and wave, none of the nodes\' Python'
-               if len(layers) == 1 else "both readers served by the nodes' executor's turns")))
+            f'({min(fractions):.3g} ... {max(fractions):.3g}); {what}'))
 
 
 def run_with_listener(domain_id, command, env, timeout=900):
