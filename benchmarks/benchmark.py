@@ -359,7 +359,13 @@ def medians(measure, runs=3):
     return values[middle], values, results[middle]
 
 
-def lock_step_floor(mode, bare=False, steps=3000, layers=()):
+# Simulated seconds of a lock-step run (at 0.01 per command), and as many steps of each floor
+# run: equal windows of a few wall seconds, longer than the machine's speed takes to move.
+LOCK_STEP_SECONDS = 100.0
+LOCK_STEP_STEPS = int(round(LOCK_STEP_SECONDS / 0.01))
+
+
+def lock_step_floor(mode, bare=False, steps=LOCK_STEP_STEPS, layers=()):
     """benchmarks/lock_step_floor.py in ``mode`` (``two`` processes or ``one``), with the
     ``layers`` of a node's work it adds (``physics``, ``executor``): its JSON."""
     command = [sys.executable, str(Path(__file__).parent / 'lock_step_floor.py'), mode,
@@ -797,7 +803,7 @@ def bench_node_rows(args, long_bodies=True):
     each row a median of 3.  Against the other checkout, free running and the jitter are
     measured in alternating pairs (the machine's speed drifts over minutes)."""
     bench_lock_step_floor()
-    duration = 60.0 if args.full else 20.0
+    duration = LOCK_STEP_SECONDS
     cases = [(executor, None) for executor in EXECUTORS]
     if args.compare_with is not None:
         cases.append((None, args.compare_with.resolve()))
