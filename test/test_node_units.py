@@ -239,6 +239,67 @@ def test_lock_step_ignores_a_second_answer_to_an_earlier_tick(context):
         node.destroy_node()
 
 
+class CountedPublisher:
+    """A publisher's stand-in: ``readers`` matched, the count asked ``asked`` times, the tick
+    each command published answers in ``answered``."""
+
+    def __init__(self, readers=0):
+        self.readers, self.asked, self.answered = readers, 0, []
+
+    def get_subscription_count(self):
+        self.asked += 1
+        return self.readers
+
+    def publish(self, msg):
+        self.answered.append(conversions.answered_time_ns(msg))
+
+
+@pytest.mark.quick
+def test_the_readers_of_tf_and_the_head_path_are_counted_once_per_interval():
+    from multileg_ros.ros.sim_node import READER_CHECK_WALL, ReadersSeen
+    publisher, now = CountedPublisher(), [10.0]
+    readers = ReadersSeen(publisher, clock=lambda: now[0])
+    assert not readers() and publisher.asked == 1
+    publisher.readers = 1
+    now[0] += 0.5 * READER_CHECK_WALL
+    assert not readers() and publisher.asked == 1  # within the interval: the count before
+    now[0] += 0.5 * READER_CHECK_WALL
+    assert readers() and readers() and publisher.asked == 2
+    publisher.readers = 0
+    now[0] += READER_CHECK_WALL
+    assert not readers() and publisher.asked == 3
+
+
+@pytest.mark.nodes
+def test_a_lock_step_gait_counts_its_readers_only_for_a_tick_that_does_not_follow(context):
+    """The first tick waits for a reader of link_forces (the timer asks again); a tick after
+    the last one answered is answered at once; the same tick again, or an earlier one (a
+    simulator reset or started anew), is counted first."""
+    node = GaitNode(context=context, parameter_overrides=[Parameter('lock_step', value=True)])
+    publisher = node.publisher = CountedPublisher()
+
+    def tick(time_ns):
+        node._on_clock(serialize_message(conversions.clock_msg(time_ns)))
+
+    try:
+        node.timer.cancel()
+        tick(0)
+        assert publisher.answered == [] and publisher.asked == 1
+        publisher.readers = 1
+        node._answer_pending()
+        assert publisher.answered == [0] and publisher.asked == 2
+        tick(10_000_000)
+        tick(20_000_000)
+        assert publisher.answered == [0, 10_000_000, 20_000_000] and publisher.asked == 2
+        tick(20_000_000)
+        assert publisher.answered[-1] == 20_000_000 and publisher.asked == 3
+        publisher.readers = 0
+        tick(0)
+        assert len(publisher.answered) == 4 and publisher.asked == 4
+    finally:
+        node.destroy_node()
+
+
 @pytest.mark.quick
 def test_a_lock_step_answer_names_its_tick():
     msg = conversions.forces_msg(np.ones(10), answers_ns=1_230_000_000)

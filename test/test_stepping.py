@@ -8,7 +8,8 @@ import pytest
 
 from multileg_ros.core.model import ChainParameters
 from multileg_ros.core.stepped_body import ChainSimulator, validate_forces
-from multileg_ros.core.run_schedule import Event, LOCK_STEP_RETRY_WALL, RunSchedule, steps_per
+from multileg_ros.core.run_schedule import (Event, LOCK_STEP_RETRY_WALL, RunSchedule, steps_per,
+                                            timeout_steps)
 
 pytestmark = pytest.mark.quick
 
@@ -198,6 +199,20 @@ def test_steps_per_period(rate, step, expected):
 def test_a_rate_that_does_not_divide_the_step_rate_is_refused_by_name():
     with pytest.raises(ValueError, match='marker_rate 7 Hz does not divide'):
         RunSchedule(simulator(0.01), 10.0, marker_rate=7.0)
+
+
+@pytest.mark.parametrize('step', [0.01, 0.001, 0.003, 1e-4, 0.25])
+def test_the_steps_of_a_timeout_are_the_fewest_that_last_longer_than_it(step):
+    """What the schedule adds to a command's step to find its timeout: the fewest steps, at
+    least one, whose time is over the timeout, in the floating point of the step-by-step
+    rule (whole multiples of the step included)."""
+    rng = np.random.default_rng(7)
+    for timeout in [0.0, 0.5, 1.0, 0.3, *rng.uniform(0.0, 3.0, 200),
+                    *(k * step for k in range(1, 60)), *(k * 0.01 for k in range(1, 60))]:
+        steps = timeout_steps(timeout, step)
+        assert steps >= 1 and steps * step > timeout, (timeout, steps)
+        assert steps == 1 or (steps - 1) * step <= timeout, (timeout, steps)
+    assert timeout_steps(math.inf, step) is None
 
 
 def test_a_timeout_changed_mid_run_moves_the_next_timeout_and_a_command_resumes():

@@ -15,7 +15,7 @@ import enum
 import math
 import time
 
-__all__ = ['Event', 'Due', 'RunSchedule', 'steps_per', 'rate_problem']
+__all__ = ['Event', 'Due', 'RunSchedule', 'steps_per', 'timeout_steps', 'rate_problem']
 
 # Behind the wall clock by up to this much [s], the run makes up the steps it missed in one
 # burst; further behind, it paces on from where it is and reports that it cannot keep the
@@ -95,6 +95,19 @@ def steps_per(rate, step):
     return int(round(steps)) if abs(steps - round(steps)) < 1e-6 and round(steps) >= 1 else None
 
 
+def timeout_steps(timeout, step):
+    """The fewest steps of ``step`` [s] that last longer than ``timeout`` [s], at least one;
+    ``None`` for an infinite ``timeout``."""
+    if not math.isfinite(timeout):
+        return None
+    steps = int(timeout / step)
+    while steps * step <= timeout:
+        steps += 1
+    while steps > 1 and (steps - 1) * step > timeout:
+        steps -= 1
+    return steps
+
+
 def rate_problem(step, publish_rate, marker_rate=0.0, step_name='the step'):
     """Why ``publish_rate`` or ``marker_rate`` [1/s] (0: no markers) does not fit a step of
     ``step`` [s] (its period is no whole number of steps), or ``None``; the reason calls the
@@ -144,6 +157,7 @@ class RunSchedule:
         self.marker_every = steps_per(marker_rate, step) if marker_rate > 0.0 else None
         self.duration_steps = math.ceil(duration / step - 1e-9) if duration > 0.0 else None
         self._command_timeout = command_timeout
+        self._timeout_steps = timeout_steps(command_timeout, step)
         self.real_time_factor = real_time_factor
         self.lock_step = lock_step
         self.steps_per_command = steps_per_command
@@ -176,6 +190,7 @@ class RunSchedule:
     @command_timeout.setter
     def command_timeout(self, seconds):
         self._command_timeout = seconds
+        self._timeout_steps = timeout_steps(seconds, self.sim.step_size)
         self.timeout_step = self._timeout_step()
 
     @property
@@ -338,18 +353,10 @@ class RunSchedule:
         """The first step index whose step runs without a fresh command for longer than
         ``command_timeout``, or ``None`` (kept in :attr:`timeout_step` when a command is
         taken, times out or the timeout changes)."""
-        if self.last_command_step is None or self.command_timed_out:
+        if (self.last_command_step is None or self.command_timed_out
+                or self._timeout_steps is None):
             return None
-        timeout = self._command_timeout
-        if not math.isfinite(timeout):
-            return None
-        step, last = self.sim.step_size, self.last_command_step
-        index = last + int(timeout / step)
-        while (index - last) * step <= timeout:
-            index += 1
-        while index - 1 > last and (index - 1 - last) * step > timeout:
-            index -= 1
-        return index
+        return self.last_command_step + self._timeout_steps
 
     def _forces_time_out(self):
         if self.timeout_step is None or self.sim.step_index < self.timeout_step:
@@ -362,13 +369,13 @@ class RunSchedule:
     def _next_instant(self):
         """The next step index after the current one at which something falls due."""
         index = self.sim.step_index
-        instants = [index + self.publish_every - index % self.publish_every]
+        instant = index + self.publish_every - index % self.publish_every
         if self.duration_steps is not None:
-            instants.append(max(index + 1, self.duration_steps))
-            instants.append(max(index + 1, -(-self.next_progress * self.duration_steps // 10)))
+            instant = min(instant, max(index + 1, self.duration_steps),
+                          max(index + 1, -(-self.next_progress * self.duration_steps // 10)))
         if self.timeout_step is not None:
-            instants.append(max(index + 1, self.timeout_step))
-        return min(instants)
+            instant = min(instant, max(index + 1, self.timeout_step))
+        return instant
 
     def _events_reached(self):
         """The bits of the events that fall due at the current step (0: none)."""

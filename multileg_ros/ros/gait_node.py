@@ -89,6 +89,7 @@ class GaitNode(Node):
         self.published = 0
         if values['lock_step']:
             self.pending_clock_ns = None
+            self.answered_ns = None  # the time of the last tick answered
             topic_named(TOPICS, '/clock').subscribe(self, self._on_clock, raw=True)
             self.timer = self.create_timer(0.01, self._answer_pending, clock=STEADY_CLOCK)
         else:
@@ -139,10 +140,17 @@ class GaitNode(Node):
         self._answer_pending()
 
     def _answer_pending(self):
-        """Answer each clock tick once a subscriber of link_forces has matched."""
-        if self.pending_clock_ns is None or self.publisher.get_subscription_count() == 0:
+        """Answer each clock tick once a subscriber of link_forces has matched: counted for
+        a tick that does not follow the last one answered (the first, one asked again, a
+        simulator started anew), not for each."""
+        time_ns = self.pending_clock_ns
+        if time_ns is None:
             return
-        time_ns, self.pending_clock_ns = self.pending_clock_ns, None
+        follows = self.answered_ns is not None and time_ns > self.answered_ns
+        if not follows and self.publisher.get_subscription_count() == 0:
+            return
+        self.pending_clock_ns = None
+        self.answered_ns = time_ns
         self.publish_at(time_ns, answers=True)
 
 

@@ -98,6 +98,12 @@ SERVICES = (
 # Where simulation_interfaces imports: ROS 2's simulator standard besides.
 STANDARD_SERVICES = simulation_services.SERVICES if simulation_services else ()
 STANDARD_ACTIONS = simulation_services.ACTIONS if simulation_services else ()
+# /tf and head_path go only to readers, counted at most this often [s], not at each state (a
+# count takes a few microseconds).
+READER_CHECK_WALL = 0.01
+# The events of an instant besides its state, markers and tick.
+_RARE_EVENTS = (Event.FORCES_TIMED_OUT | Event.FAILED | Event.FELL_BEHIND | Event.PROGRESS
+                | Event.END | Event.FINISHED)._value_
 # After answering QUITTING, sim_node ends this many wall seconds later (the answer goes out).
 QUIT_DELAY_WALL = 0.2
 RUN_TOPICS = ('joint_states', 'head_pose', 'head_twist', 'applied_forces', 'link_forces',
@@ -175,6 +181,25 @@ PARAMETERS = [
 ]
 
 
+class ReadersSeen:
+    """Whether ``publisher`` has a reader, asked of the middleware at most every
+    ``READER_CHECK_WALL`` seconds of ``clock`` (for a volatile topic, whose late reader gets
+    nothing from before it matched anyway)."""
+
+    def __init__(self, publisher, clock=time_module.monotonic):
+        self.publisher = publisher
+        self.clock = clock
+        self.seen = False
+        self.next_check = -math.inf
+
+    def __call__(self):
+        now = self.clock()
+        if now >= self.next_check:
+            self.seen = self.publisher.get_subscription_count() > 0
+            self.next_check = now + READER_CHECK_WALL
+        return self.seen
+
+
 def check_parameters(values):
     """Cross-field checks of sim_node's parameters; returns the reason for refusal or ``None``."""
     try:
@@ -245,6 +270,8 @@ class SimNode(Node):
             left_out.append('head_path')
         publishers = create_publishers(self, TOPICS, left_out)
         self.tf_pub, self.path_pub = publishers.get('/tf'), publishers.get('head_path')
+        self.tf_readers, self.path_readers = (ReadersSeen(publisher) if publisher else None
+                                              for publisher in (self.tf_pub, self.path_pub))
         self.joint_pub, self.pose_pub, self.twist_pub, self.applied_pub, self.marker_pub = (
             publishers[name] for name in ('joint_states', 'head_pose', 'head_twist',
                                           'applied_forces', 'body_markers'))
@@ -390,24 +417,29 @@ class SimNode(Node):
         that ends it, which a lock-step gait answers meanwhile."""
         sim, schedule = self.sim, self.schedule
         for due in dues:
-            if record is not None and (Event.FORCES_TIMED_OUT in due or Event.FINISHED in due):
-                self._publish_applied_forces(record)
-                record = None
-            if Event.FORCES_TIMED_OUT in due:
-                self._publish_applied_forces()
-                waited = (due.step_index - schedule.last_command_step) * sim.step_size
-                self.get_logger().warning(
-                    f'no link_forces for {waited:.3g} s (command_timeout); force set to zero')
-            if Event.FAILED in due:
-                self.get_logger().error(
-                    f'state became non-finite at t = {sim.time:.6g} s (first '
-                    f'{sim.failed_coordinate()}); integration stopped, the last finite state '
-                    'is kept (call ~/reset to start again)')
-            if Event.FELL_BEHIND in due:
-                self.get_logger().warning(
-                    f'cannot keep real-time factor {schedule.real_time_factor:g}: '
-                    f'{due.steps_behind} steps behind, skipping ahead',
-                    throttle_duration_sec=5.0)
+            # Most instants are a state and, in lock-step, a tick: the rest is tested once.
+            rare = due.bits & _RARE_EVENTS
+            if rare:
+                if record is not None and (Event.FORCES_TIMED_OUT in due
+                                           or Event.FINISHED in due):
+                    self._publish_applied_forces(record)
+                    record = None
+                if Event.FORCES_TIMED_OUT in due:
+                    self._publish_applied_forces()
+                    waited = (due.step_index - schedule.last_command_step) * sim.step_size
+                    self.get_logger().warning(
+                        f'no link_forces for {waited:.3g} s (command_timeout); force set to '
+                        'zero')
+                if Event.FAILED in due:
+                    self.get_logger().error(
+                        f'state became non-finite at t = {sim.time:.6g} s (first '
+                        f'{sim.failed_coordinate()}); integration stopped, the last finite '
+                        'state is kept (call ~/reset to start again)')
+                if Event.FELL_BEHIND in due:
+                    self.get_logger().warning(
+                        f'cannot keep real-time factor {schedule.real_time_factor:g}: '
+                        f'{due.steps_behind} steps behind, skipping ahead',
+                        throttle_duration_sec=5.0)
             if Event.COMMAND_DUE in due:
                 # Asked before the states go out: the gait node computes the command
                 # meanwhile.
@@ -417,14 +449,16 @@ class SimNode(Node):
                     record = None
             if Event.STATE in due:
                 self._publish_state(markers=Event.MARKERS in due)
-            if Event.PROGRESS in due:
-                self.get_logger().info(f'progress {10 * (schedule.next_progress - 1)} % '
-                                       f'(t = {sim.time:g} s)')
-            if Event.END in due:
-                self.get_logger().info(f'reached duration {sim.time:g} s after publishing '
-                                       f'{self.published_states} states; stopping')
-            if Event.FINISHED in due:
-                self._finish()
+            if rare:
+                if Event.PROGRESS in due:
+                    self.get_logger().info(f'progress {10 * (schedule.next_progress - 1)} % '
+                                           f'(t = {sim.time:g} s)')
+                if Event.END in due:
+                    self.get_logger().info(f'reached duration {sim.time:g} s after '
+                                           f'publishing {self.published_states} states; '
+                                           'stopping')
+                if Event.FINISHED in due:
+                    self._finish()
         if record is not None:
             self._publish_applied_forces(record)
         self._settle_steps()
@@ -500,14 +534,15 @@ class SimNode(Node):
         taken = self.schedule.take_command(forces)
         self.accepted_commands += 1
         record = self._applied_forces_record() if self.schedule.started else None
-        if Event.RESUMED in taken:
+        # One event or none (enum.Flag's ``in`` costs a microsecond).
+        if taken is Event.RESUMED:
             self.get_logger().info('link_forces resumed')
-        if self.lock_step and Event.FINISHED not in taken:
+        if self.lock_step and taken is not Event.FINISHED:
             self._publish_due(self.schedule.command_steps(), record)
             return
         if record is not None:
             self._publish_applied_forces(record)
-        if Event.FINISHED in taken:
+        if taken is Event.FINISHED:
             self._finish()
 
     def _on_parameters_set(self, parameters):
@@ -658,7 +693,7 @@ class SimNode(Node):
         self.pose_pub.publish(self.pose_bytes.stamped(stamp))
         self.twist_pub.publish(self.twist_bytes.stamped(stamp))
         # /tf and head_path are volatile: with no reader a message would go nowhere.
-        if self.tf_bytes is not None and self.tf_pub.get_subscription_count():
+        if self.tf_bytes is not None and self.tf_readers():
             self.tf_pub.publish(conversions.head_transform_bytes(self.tf_bytes, stamp,
                                                                  *sim.head_pose()))
         if markers:
@@ -666,7 +701,7 @@ class SimNode(Node):
                 self.marker_bytes, stamp, sim.link_endpoints()))
             if self.path_bytes is not None:
                 self.path_bytes.add(stamp, *sim.head_pose())
-                if self.path_pub.get_subscription_count():
+                if self.path_readers():
                     self.path_pub.publish(self.path_bytes.serialized())
         if not self.lock_step:
             self._publish_clock()
