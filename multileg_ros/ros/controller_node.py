@@ -26,7 +26,7 @@ from multileg_ros.ros.gait_node import COMMAND_QOS, LOCK_STEP_CLOCK_QOS
 from multileg_ros.ros import records
 from multileg_ros.ros.interfaces import (create_publishers, PARAMETERS_RECORD, ParametersRecord,
                                          PUBLISHES, SUBSCRIBES, topic_named, TopicSpec)
-from multileg_ros.ros.node_main import run_node, STEADY_CLOCK
+from multileg_ros.ros.node_main import may_answer, run_node, STEADY_CLOCK
 from multileg_ros.ros.node_parameters import ParameterSpec
 
 NODE_NAME = 'controller_node'
@@ -202,7 +202,8 @@ class ControllerNode(Node):
         the state of that tick, once its messages are all in; between command instants (a
         simulator that asks every few steps) with the command held."""
         tick = self.pending_tick_ns
-        if tick is None or self.publisher.get_subscription_count() == 0:
+        last = None if self.answered is None else self.answered[0]
+        if tick is None or not may_answer(self.publisher, tick, last):
             return
         if self.answered is not None and self.answered[0] == tick:
             # Asked again: the same answer, the controller not called twice for one instant.

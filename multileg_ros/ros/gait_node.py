@@ -12,7 +12,7 @@ from multileg_ros.core import gaits
 from multileg_ros.ros import records
 from multileg_ros.ros.interfaces import (create_publishers, PARAMETERS_RECORD, ParametersRecord,
                                          PUBLISHES, SUBSCRIBES, topic_named, TopicSpec)
-from multileg_ros.ros.node_main import run_node, STEADY_CLOCK
+from multileg_ros.ros.node_main import may_answer, run_node, STEADY_CLOCK
 from multileg_ros.ros.node_parameters import ParameterSpec
 
 NODE_NAME = 'gait_node'
@@ -140,14 +140,10 @@ class GaitNode(Node):
         self._answer_pending()
 
     def _answer_pending(self):
-        """Answer each clock tick once a subscriber of link_forces has matched: counted for
-        a tick that does not follow the last one answered (the first, one asked again, a
-        simulator started anew), not for each."""
+        """Answer each clock tick once a subscriber of link_forces has matched
+        (:func:`~multileg_ros.ros.node_main.may_answer`)."""
         time_ns = self.pending_clock_ns
-        if time_ns is None:
-            return
-        follows = self.answered_ns is not None and time_ns > self.answered_ns
-        if not follows and self.publisher.get_subscription_count() == 0:
+        if time_ns is None or not may_answer(self.publisher, time_ns, self.answered_ns):
             return
         self.pending_clock_ns = None
         self.answered_ns = time_ns

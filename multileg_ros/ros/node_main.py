@@ -107,6 +107,15 @@ def take_held(subscription, limit):
         yield taken[0]
 
 
+def may_answer(publisher, tick_ns, answered_ns):
+    """Whether a lock-step driver answers the tick of ``tick_ns`` now: at once when it follows
+    ``answered_ns``, the last tick answered (``None``: none yet); else (the first, one asked
+    again, a simulator reset or started anew) once ``publisher``, its ``link_forces``, has a
+    reader, which an answer published before it matched would miss."""
+    return ((answered_ns is not None and tick_ns > answered_ns)
+            or publisher.get_subscription_count() > 0)
+
+
 START_ERRORS = (ValueError, KeyError, FileNotFoundError, InvalidParameterValueException,
                 ParameterException)
 
