@@ -205,7 +205,7 @@ class ControllerNode(Node):
         last = None if self.answered is None else self.answered[0]
         if tick is None or not may_answer(self.publisher, tick, last):
             return
-        if self.answered is not None and self.answered[0] == tick:
+        if last == tick:
             # Asked again: the same answer, the controller not called twice for one instant.
             self.pending_tick_ns = None
             self._publish(self.answered[1], tick)
