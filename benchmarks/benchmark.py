@@ -328,8 +328,9 @@ def ros_environment(domain_id, executor=None):
     return env
 
 
-# The nodes' own executor, then rclpy's two, side by side.
+# The nodes' own executor, then rclpy's two, side by side; their names for --executor.
 EXECUTORS = (None, 'single', 'events')
+EXECUTOR_NAMES = ('wait-set', 'single', 'events')
 # Another checkout whose nodes run beside this one's (--compare-with), or None.
 COMPARED_TREE = None
 
@@ -389,16 +390,18 @@ def bench_lock_step_floor():
         trip, values, _ = medians(lambda: (lock_step_floor(mode, bare=True)['round_trip_us'],))
         row(f'  bare round trip, {label}', '', None, trip, 'us', note=(
             f'the tick and the command alone ({min(values):.3g} ... {max(values):.3g})'))
-    # What the layers of the nodes' work under the traffic cost, one process: each run right
-    # after a run of the floor, its fraction of it.
-    for layers, label, what in (
-            (('physics',), 'floor + physics, one process',
+    # What the layers of the nodes' work under the traffic cost: each run right after a run of
+    # the floor in its mode, its fraction of it.
+    for mode, layers, label, what in (
+            ('two', ('physics',), 'floor + physics, 2 processes',
              "the compiled step, readouts and wave, none of the nodes' Python"),
-            (('physics', 'executor'), '  + the executor',
+            ('one', ('physics',), 'floor + physics, one process',
+             "the compiled step, readouts and wave, none of the nodes' Python"),
+            ('one', ('physics', 'executor'), '  + the executor',
              "both readers served by the nodes' executor's turns")):
         def paired():
-            floor = floor_factor('one')
-            factor = lock_step_floor('one', layers=layers)['real_time_factor_by_arrival']
+            floor = floor_factor(mode)
+            factor = lock_step_floor(mode, layers=layers)['real_time_factor_by_arrival']
             return factor / floor, factor
         fraction, fractions, (_, factor) = medians(paired)
         row(label, '', None, factor, 'x', note=(
@@ -480,39 +483,48 @@ def floor_factor(mode):
     return lock_step_floor(mode)['real_time_factor_by_arrival']
 
 
-# Lock-step runs per case, each after a run of its floor: the machine's speed moves by a
-# quarter from one second to the next, and a run lasts about one.
+# Lock-step runs per case, each after a run of its floor (--lock-step-runs): the machine's
+# speed moves by a quarter from one second to the next, and a run lasts a few.
 LOCK_STEP_RUNS = 5
 
 
-def bench_lock_step(duration, executor, tree=None):
+def median_interval(values, seed=0, resamples=10000):
+    """The 95 % bootstrap interval of the median of ``values``."""
+    values = np.asarray(values)
+    medians_drawn = np.median(np.random.default_rng(seed).choice(
+        values, (resamples, values.size)), axis=1)
+    return tuple(np.percentile(medians_drawn, (2.5, 97.5)))
+
+
+def bench_lock_step(duration, executor, tree=None, runs=LOCK_STEP_RUNS):
     """sim_node + gait_node in lock-step, one command per 0.01 step, as fast as they go, in
-    two processes and in one (walk), medians of ``LOCK_STEP_RUNS``; each run right after a
-    run of its floor in each mode, and the fraction of the floor the median of the runs' own
-    fractions (the machine's speed drifts over minutes)."""
-    runs = []
-    for _ in range(LOCK_STEP_RUNS):
+    two processes and in one (walk), medians of ``runs``; each run right after a run of its
+    floor in each mode.  The fraction of the floor is the median of the runs' own fractions,
+    with its 95 % interval and, beside it, the median run over the median floor (the steadier
+    figure where a run and its floor hardly correlate)."""
+    measured = []
+    for _ in range(runs):
         floors = {mode: floor_factor(mode) for mode in ('two', 'one')}
-        runs.append((lock_step_factors(duration, executor, tree), floors))
+        measured.append((lock_step_factors(duration, executor, tree), floors))
     name = executor_name(executor, tree)
-    middle = LOCK_STEP_RUNS // 2
     for index, (label, mode) in enumerate((('2 processes', 'two'), ('one process (walk)',
                                                                     'one'))):
-        values = sorted(factors[index] for factors, _ in runs)
-        fractions = sorted(factors[index] / floors[mode] for factors, floors in runs)
-        paired_floors = sorted(floors[mode] for _, floors in runs)
-        counts = runs[0][0][2 + index]
-        factor = values[middle]
+        values = [factors[index] for factors, _ in measured]
+        fractions = [factors[index] / floors[mode] for factors, floors in measured]
+        paired_floors = [floors[mode] for _, floors in measured]
+        counts = measured[0][0][2 + index]
+        factor, floor = statistics.median(values), statistics.median(paired_floors)
+        fraction = statistics.median(fractions)
+        low, high = median_interval(fractions)
         row(f'lock-step, {label}', name, None, factor, 'x', note=(
-            f'real-time factor by arrival, N = 10, 0.01 per command, median of '
-            f'{LOCK_STEP_RUNS} ({values[0]:.3g} ... {values[-1]:.3g}); '
-            f'{arrived(counts, duration)}'))
-        row('  the same, a fraction of its floor', f'floor {paired_floors[middle]:.3g}',
-            paired_floors[middle], factor, 'x', fractions[middle], 0.8, note=(
-                f'each run against the floor run just before it, median of the '
-                f'{LOCK_STEP_RUNS} fractions ({fractions[0]:.3g} ... {fractions[-1]:.3g}); '
-                f'floors {paired_floors[0]:.3g} ... {paired_floors[-1]:.3g}; the fastest '
-                f'run against the fastest floor {values[-1] / paired_floors[-1]:.3g}'))
+            f'real-time factor by arrival, N = 10, 0.01 per command, median of {runs} '
+            f'({min(values):.3g} ... {max(values):.3g}); {arrived(counts, duration)}'))
+        row('  the same, a fraction of its floor', f'floor {floor:.3g}', floor, factor, 'x',
+            fraction, 0.8, note=(
+                f'each run against the floor run just before it, median of the {runs} '
+                f'fractions (95 % {low:.3g} ... {high:.3g}; all {min(fractions):.3g} ... '
+                f'{max(fractions):.3g}); median run / median floor {factor / floor:.3g}; '
+                f'floors {min(paired_floors):.3g} ... {max(paired_floors):.3g}'))
 
 
 def bench_fast_mode(duration, n_links, target, executor, tree=None):
@@ -804,11 +816,12 @@ def bench_node_rows(args, long_bodies=True):
     measured in alternating pairs (the machine's speed drifts over minutes)."""
     bench_lock_step_floor()
     duration = LOCK_STEP_SECONDS
-    cases = [(executor, None) for executor in EXECUTORS]
+    cases = [(executor, None) for executor in EXECUTORS
+             if (executor or 'wait-set') in (args.executor or EXECUTOR_NAMES)]
     if args.compare_with is not None:
         cases.append((None, args.compare_with.resolve()))
     for executor, tree in cases:
-        bench_lock_step(duration, executor, tree)
+        bench_lock_step(duration, executor, tree, args.lock_step_runs)
         if tree is None:
             bench_fast_mode(300.0, 10, 50, executor)
             if long_bodies:
@@ -853,10 +866,18 @@ def main():
                              'cold and warm)')
     parser.add_argument('--lock-step-only', action='store_true',
                         help='only the floor and the lock-step, free-running and 1 kHz rows')
+    parser.add_argument('--lock-step-runs', metavar='RUNS', type=int, default=LOCK_STEP_RUNS,
+                        help='lock-step runs per executor, each after a run of its floor '
+                             f'(default {LOCK_STEP_RUNS}; 20 or more settle a fraction on a '
+                             'noisy machine)')
+    parser.add_argument('--executor', action='append', choices=EXECUTOR_NAMES,
+                        help="only this executor's node rows (repeatable; default all)")
     parser.add_argument('--compare-with', metavar='TREE', type=Path,
                         help='another checkout of this package (a git worktree of an older '
                              'commit): its nodes run beside these, row for row')
     args = parser.parse_args()
+    if args.lock_step_runs < 1:
+        parser.error(f'--lock-step-runs must be at least 1, got {args.lock_step_runs}')
     print(f'machine: {os.cpu_count()} cores, {platform.machine()}, Python '
           f'{platform.python_version()}; numpy {np.__version__}, scipy {scipy.__version__}, '
           f'numba {numba.__version__} (batches on {numba.config.NUMBA_NUM_THREADS} threads)')

@@ -22,8 +22,9 @@ readouts and wave, none of the nodes' Python around them); ``--executor`` (with 
 serves both readers through :class:`multileg_ros.ros.wait_set_executor.WaitSetExecutor`
 turns, with plain callbacks, instead of taking from them directly.
 
-Prints one JSON line: steps, wall seconds, the real-time factor at 0.01 s per step, and the
-round trip in microseconds.
+Prints one JSON line: steps, wall seconds, the real-time factor at 0.01 s per step, the
+round trip in microseconds, and how many messages the middleware refused (Fast DDS does, now
+and then, for a reader that has just gone; as sim_node, the floor counts them and goes on).
 """
 
 import argparse
@@ -47,6 +48,7 @@ from multileg_ros.core.gaits import make_gait
 from multileg_ros.core.model import ChainParameters
 from multileg_ros.core.stepped_body import ChainSimulator
 from multileg_ros.ros import conversions
+from multileg_ros.ros.node_main import PublishRefused
 from multileg_ros.ros.node_parameters import default_values
 from multileg_ros.ros.gait_node import COMMAND_QOS as GAIT_COMMAND_QOS, LOCK_STEP_CLOCK_QOS
 from multileg_ros.ros.sim_node import CLOCK_QOS, COMMAND_QOS, STATE_QOS
@@ -58,6 +60,8 @@ N_LINKS = 10
 MARKER_EVERY = 10
 # How often the first tick is sent, a second apart, before the gait's end counts as absent.
 FIRST_TICK_TRIES = 30
+# How often in a row a tick may be refused by the middleware before the run gives up.
+TICK_TRIES = 10
 
 
 class Reader:
@@ -87,6 +91,9 @@ class SimulatorEnd:
 
     def __init__(self, node, bare, physics=False, on_command=lambda _: None):
         self.bare = bare
+        # Messages the middleware refused (as sim_node does, for a reader that has just gone):
+        # counted, and the run goes on.
+        self.refused = 0
         self.clock = node.create_publisher(Clock, '/clock', CLOCK_QOS)
         self.clock_bytes = conversions.clock_serializer()
         self.commands = Reader(node, Float64MultiArray, 'link_forces', COMMAND_QOS,
@@ -124,22 +131,34 @@ class SimulatorEnd:
         if self.bare:
             return
         if time_ns:
-            self.applied.publish(self.applied_bytes.stamped(time_ns - STEP_NS))
+            self.send(self.applied, self.applied_bytes.stamped(time_ns - STEP_NS))
         body = self.body
         if body is not None:
             body.state_readout(self.joint_bytes.fields(), self.pose_bytes.fields(),
                                self.twist_bytes.fields())
         for publisher, template in self.states:
-            publisher.publish(template.stamped(time_ns))
+            self.send(publisher, template.stamped(time_ns))
         if (time_ns // STEP_NS) % MARKER_EVERY == 0:
-            self.markers.publish(conversions.body_markers_bytes(
+            self.send(self.markers, conversions.body_markers_bytes(
                 self.marker_bytes, time_ns,
                 self.endpoints if body is None else body.link_endpoints()))
 
+    def send(self, publisher, data):
+        """Publish ``data``; whether the middleware took it (a refusal is counted)."""
+        try:
+            publisher.publish(data)
+        except PublishRefused:
+            self.refused += 1
+            return False
+        return True
+
     def publish_tick(self, time_ns):
         """The /clock tick of ``time_ns`` (alone: as sim_node asks again for an answer it did
-        not get)."""
-        self.clock.publish(self.clock_bytes.stamped(time_ns))
+        not get), sent again at once should the middleware refuse it."""
+        for _ in range(TICK_TRIES):
+            if self.send(self.clock, self.clock_bytes.stamped(time_ns)):
+                return
+        raise RuntimeError(f'the tick was refused {TICK_TRIES} times in a row')
 
     def take_command(self, time_ns, timeout_s=10.0):
         """Take commands, read as sim_node reads them, until the one that answers the tick of
@@ -226,9 +245,9 @@ def start_listener():
     return listener
 
 
-def report(steps, seconds, listener):
+def report(steps, seconds, listener, refused):
     result = {'steps': steps, 'seconds': seconds, 'real_time_factor': steps * 0.01 / seconds,
-              'round_trip_us': seconds / steps * 1e6}
+              'round_trip_us': seconds / steps * 1e6, 'refused': refused}
     if listener is not None:
         heard = json.loads(listener.communicate(timeout=60)[0].strip().splitlines()[-1])
         result['real_time_factor_by_arrival'] = (
@@ -302,7 +321,7 @@ def main():
     if args.mode == 'two':
         helper.kill()
         helper.wait()
-    report(args.steps, seconds, listener)
+    report(args.steps, seconds, listener, sim.refused)
     node.destroy_node()
     context.try_shutdown()
 
