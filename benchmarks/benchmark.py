@@ -328,9 +328,17 @@ def ros_environment(domain_id, executor=None):
     return env
 
 
-# The nodes' own executor, then rclpy's two, side by side; their names for --executor.
+# The nodes' own executor, then rclpy's two, side by side.
 EXECUTORS = (None, 'single', 'events')
-EXECUTOR_NAMES = ('wait-set', 'single', 'events')
+
+
+def executor_choice(executor):
+    """The name ``--executor`` and ``MULTILEG_ROS_EXECUTOR`` give ``executor`` (``None``, the
+    nodes' own, is ``wait-set``)."""
+    return executor or 'wait-set'
+
+
+EXECUTOR_NAMES = tuple(map(executor_choice, EXECUTORS))
 # Another checkout whose nodes run beside this one's (--compare-with), or None.
 COMPARED_TREE = None
 
@@ -392,11 +400,10 @@ def bench_lock_step_floor():
             f'the tick and the command alone ({min(values):.3g} ... {max(values):.3g})'))
     # What the layers of the nodes' work under the traffic cost: each run right after a run of
     # the floor in its mode, its fraction of it.
+    physics = "the compiled step, readouts and wave, none of the nodes' Python"
     for mode, layers, label, what in (
-            ('two', ('physics',), 'floor + physics, 2 processes',
-             "the compiled step, readouts and wave, none of the nodes' Python"),
-            ('one', ('physics',), 'floor + physics, one process',
-             "the compiled step, readouts and wave, none of the nodes' Python"),
+            ('two', ('physics',), 'floor + physics, 2 processes', physics),
+            ('one', ('physics',), 'floor + physics, one process', physics),
             ('one', ('physics', 'executor'), '  + the executor',
              "both readers served by the nodes' executor's turns")):
         def paired():
@@ -817,7 +824,7 @@ def bench_node_rows(args, long_bodies=True):
     bench_lock_step_floor()
     duration = LOCK_STEP_SECONDS
     cases = [(executor, None) for executor in EXECUTORS
-             if (executor or 'wait-set') in (args.executor or EXECUTOR_NAMES)]
+             if executor_choice(executor) in (args.executor or EXECUTOR_NAMES)]
     if args.compare_with is not None:
         cases.append((None, args.compare_with.resolve()))
     for executor, tree in cases:
